@@ -1,0 +1,1 @@
+"""fieldtrack's pure numerical core."""
