@@ -1,0 +1,163 @@
+"""Plate subtraction: a textured plate, a person of another colour, a cast shadow, noise."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from tracker_core.errors import InputError
+from tracker_core.segmentation import (
+    PlateSegmenter,
+    SegmentationConfig,
+    clean_mask,
+    segment_with_plate,
+)
+
+H, W = 240, 320
+
+
+def textured_plate(rng: np.random.Generator) -> np.ndarray:
+    """Smooth random texture in greenish-grey tones, 8-bit RGB, values about 70..190."""
+    low = rng.uniform(-1.0, 1.0, size=(H // 16, W // 16, 3)).astype(np.float32)
+    tex = cv2.resize(low, (W, H), interpolation=cv2.INTER_CUBIC)
+    base = np.array([110.0, 135.0, 115.0], dtype=np.float32)
+    grey = tex.mean(axis=2, keepdims=True)
+    plate = base + 45.0 * grey + 8.0 * (tex - grey)
+    return np.clip(plate, 0, 255).astype(np.uint8)
+
+
+def person_mask() -> np.ndarray:
+    """An ellipse torso and a rectangle of legs, about 9 % of the image."""
+    m = np.zeros((H, W), np.uint8)
+    cv2.ellipse(m, (150, 95), (32, 55), 0, 0, 360, 1, -1)
+    cv2.rectangle(m, (128, 140), (172, 215), 1, -1)
+    return m.astype(bool)
+
+
+def shadow_mask() -> np.ndarray:
+    """A cast shadow on the floor beside the person (it does not touch the person)."""
+    m = np.zeros((H, W), np.uint8)
+    cv2.ellipse(m, (235, 205), (50, 18), 0, 0, 360, 1, -1)
+    return m.astype(bool)
+
+
+def scene(rng: np.random.Generator, *, noise_sigma: float = 4.0):
+    plate = textured_plate(rng)
+    person = person_mask()
+    image = plate.astype(np.float32)
+    image[shadow_mask()] *= 0.55
+    jacket = np.array([175.0, 70.0, 60.0], dtype=np.float32)
+    image[person] = jacket + rng.normal(0.0, 10.0, size=(int(person.sum()), 1))
+    image += rng.normal(0.0, noise_sigma, size=image.shape)
+    # A plate with its own sensor noise, as a real captured plate has.
+    plate_noisy = plate.astype(np.float32) + rng.normal(0.0, noise_sigma, size=plate.shape)
+    to_u8 = lambda a: np.clip(np.rint(a), 0, 255).astype(np.uint8)  # noqa: E731
+    return to_u8(image), to_u8(plate_noisy), person
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum()) / float((a | b).sum())
+
+
+def test_person_segmented_and_shadow_rejected():
+    rng = np.random.default_rng(1)
+    image, plate, person = scene(rng)
+    mask = segment_with_plate(image, plate, SegmentationConfig())
+    assert mask.dtype == np.bool_ and mask.shape == (H, W)
+    assert iou(mask, person) > 0.95
+    shadow = shadow_mask()
+    assert mask[shadow].mean() < 0.01
+
+
+def test_raw_colour_test_keeps_shadow_as_background_before_cleanup():
+    rng = np.random.default_rng(2)
+    image, plate, _ = scene(rng)
+    raw = PlateSegmenter(plate, SegmentationConfig()).raw(image)
+    # The shadow darkens to 0.55 of the plate, well inside [shadow_min_ratio, 1].
+    assert raw[shadow_mask()].mean() < 0.02
+
+
+def test_small_noise_blobs_are_removed():
+    rng = np.random.default_rng(3)
+    image, plate, person = scene(rng)
+    blobs = np.zeros((H, W), bool)
+    for u, v in [(30, 30), (280, 40), (60, 200), (300, 120), (20, 120)]:
+        image[v:v + 3, u:u + 3] = (250, 0, 250)
+        blobs[v:v + 3, u:u + 3] = True
+    mask = segment_with_plate(image, plate)
+    assert not mask[blobs].any()
+    assert iou(mask, person) > 0.95
+
+
+def test_blob_larger_than_opening_but_below_min_area_is_dropped():
+    rng = np.random.default_rng(4)
+    image, plate, person = scene(rng)
+    # 12 x 12 = 144 px survives a 3 px opening but is below
+    # min_area_fraction * area = 0.002 * 76800 = 153.6 px.
+    image[20:32, 20:32] = (250, 0, 250)
+    mask = segment_with_plate(image, plate)
+    assert not mask[20:32, 20:32].any()
+    mask_keep = segment_with_plate(image, plate, SegmentationConfig(min_area_fraction=0.001))
+    assert mask_keep[21:31, 21:31].all()
+    assert iou(mask, person) > 0.95
+
+
+def test_empty_foreground_gives_empty_mask():
+    rng = np.random.default_rng(5)
+    plate = textured_plate(rng)
+    image = np.clip(plate + rng.normal(0, 4.0, plate.shape), 0, 255).astype(np.uint8)
+    mask = segment_with_plate(image, plate)
+    assert mask.shape == (H, W) and not mask.any()
+
+
+def test_small_enclosed_hole_filled_and_max_components_respected():
+    raw = np.zeros((100, 120), bool)
+    raw[10:60, 10:50] = True
+    raw[40:43, 30:33] = False            # 9 px hole
+    raw[20:26, 20:26] = False            # 36 px hole
+    raw[70:90, 70:110] = True            # second person
+    cfg = SegmentationConfig(open_px=0, close_px=0, max_hole_area_fraction=0.004,
+                             min_area_fraction=0.01, max_components=1)
+    out = clean_mask(raw, cfg)
+    # Holes of 9 and 36 px are below 0.004 * 12000 = 48 px: filled.
+    assert out[10:60, 10:50].all()
+    # Only the largest component (2000 px vs 800 px) is kept.
+    assert not out[70:90, 70:110].any()
+    out2 = clean_mask(raw, SegmentationConfig(open_px=0, close_px=0, max_components=2,
+                                              max_hole_area_fraction=0.0))
+    assert out2[70:90, 70:110].all() and not out2[20:26, 20:26].any()
+
+
+def test_plate_segmenter_agrees_with_pure_function():
+    rng = np.random.default_rng(6)
+    image, plate, _ = scene(rng)
+    cfg = SegmentationConfig(median_px=5)
+    seg = PlateSegmenter(plate, cfg)
+    np.testing.assert_array_equal(seg(image), segment_with_plate(image, plate, cfg))
+
+
+def test_size_mismatch_names_the_plate():
+    image = np.zeros((H, W, 3), np.uint8)
+    plate = np.zeros((H // 2, W // 2, 3), np.uint8)
+    with pytest.raises(InputError, match=r"segment_with_plate: plate: shape \(120, 160, 3\)") as e:
+        segment_with_plate(image, plate)
+    assert e.value.field == "plate"
+
+
+@pytest.mark.parametrize(
+    ("image", "match"),
+    [
+        (np.zeros((H, W), np.uint8), r"image: shape \(240, 320\)"),
+        (np.zeros((H, W, 3), np.float32), r"image: dtype float32, expected uint8"),
+        (np.zeros((H, W, 4), np.uint8), r"image: shape \(240, 320, 4\)"),
+    ],
+)
+def test_bad_image_rejected(image, match):
+    with pytest.raises(InputError, match=match):
+        segment_with_plate(image, np.zeros((H, W, 3), np.uint8))
+
+
+def test_bad_config_rejected():
+    with pytest.raises(InputError, match="SegmentationConfig: shadow_min_ratio"):
+        SegmentationConfig(shadow_min_ratio=1.5)

@@ -1,0 +1,85 @@
+"""Skin colour: known skin and non-skin colours, blob centroids and areas."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tracker_core.errors import InputError
+from tracker_core.segmentation import SkinConfig, detect_skin, skin_blobs
+
+# Expected YCrCb (BT.601, 8-bit): Cr = 128 + 0.713 (R - Y), Cb = 128 + 0.564 (B - Y),
+# Y = 0.299 R + 0.587 G + 0.114 B.  HSV: hue = 60 (G - B) / (max - min) when R is max.
+SKIN = {
+    "light": (224, 172, 138),   # Cr 156.8, Cb 102.2; hue 23.7 deg, S 0.38, V 0.88
+    "medium": (190, 140, 100),  # Cr 156.2, Cb  99.6; hue 26.7 deg, S 0.47, V 0.75
+}
+NOT_SKIN = {
+    "grey": (128, 128, 128),    # Cr 128 < 133; S 0
+    "green": (60, 160, 60),     # Cr  86
+    "blue": (40, 60, 200),      # Cr 101, Cb 188
+    "white": (250, 250, 250),   # Cr 128; S 0
+    "black": (5, 5, 5),         # Cr 128; V 0.02
+}
+
+
+def patch(rgb, size=(8, 8)):
+    return np.broadcast_to(np.array(rgb, np.uint8), (*size, 3)).copy()
+
+
+@pytest.mark.parametrize("model", ["ycrcb", "hsv"])
+@pytest.mark.parametrize("name", sorted(SKIN))
+def test_skin_colours_detected(model, name):
+    assert detect_skin(patch(SKIN[name]), SkinConfig(model=model, open_px=0)).all()
+
+
+@pytest.mark.parametrize("model", ["ycrcb", "hsv"])
+@pytest.mark.parametrize("name", sorted(NOT_SKIN))
+def test_non_skin_colours_rejected(model, name):
+    assert not detect_skin(patch(NOT_SKIN[name]), SkinConfig(model=model, open_px=0)).any()
+
+
+def test_hsv_hue_interval_wraps_through_zero():
+    pinkish = (220, 150, 170)  # hue = 360 - 60 * 20 / 70 = 342.9 deg, S 0.32, V 0.86
+    assert not detect_skin(patch(pinkish), SkinConfig(model="hsv", open_px=0)).any()
+    assert detect_skin(patch(pinkish), SkinConfig(model="hsv", hue_deg=(340.0, 50.0), open_px=0)).all()
+
+
+def scene():
+    image = np.zeros((120, 160, 3), np.uint8)
+    image[:] = NOT_SKIN["blue"]
+    image[20:40, 30:50] = SKIN["light"]      # 400 px, centroid (39.5, 29.5)
+    image[70:80, 100:130] = SKIN["medium"]   # 300 px, centroid (114.5, 74.5)
+    image[5, 150] = SKIN["light"]            # single pixel: removed by the opening
+    return image
+
+
+def test_blobs_have_known_centroids_and_areas():
+    skin = detect_skin(scene())
+    assert not skin[5, 150]
+    blobs = skin_blobs(skin, min_area=SkinConfig().min_blob_area_px)
+    # The 3 px elliptical opening is a 3x3 cross: it removes the 4 corner pixels of each
+    # rectangle and keeps the centroid (the loss is symmetric).
+    assert [b.area for b in blobs] == [396, 296]
+    np.testing.assert_allclose(blobs[0].centroid, [39.5, 29.5])
+    np.testing.assert_allclose(blobs[1].centroid, [114.5, 74.5])
+    assert blobs[0].bbox == (30, 20, 20, 20) and blobs[1].bbox == (100, 70, 30, 10)
+    assert [b.area for b in skin_blobs(skin, min_area=350)] == [396]
+
+
+def test_mask_restricts_detection():
+    silhouette = np.zeros((120, 160), bool)
+    silhouette[:, :80] = True
+    blobs = skin_blobs(detect_skin(scene(), mask=silhouette), min_area=1)
+    assert len(blobs) == 1 and blobs[0].area == 396
+
+
+def test_errors():
+    with pytest.raises(InputError, match="SkinConfig: model: got 'lab'"):
+        SkinConfig(model="lab")
+    with pytest.raises(InputError, match="cr_range"):
+        SkinConfig(cr_range=(173.0, 133.0))
+    with pytest.raises(InputError, match=r"detect_skin: mask: shape \(10, 10\)"):
+        detect_skin(scene(), mask=np.ones((10, 10), bool))
+    with pytest.raises(InputError, match="skin_blobs: mask: dtype uint8"):
+        skin_blobs(np.ones((10, 10), np.uint8), min_area=1)

@@ -1,0 +1,279 @@
+"""Silhouette by subtracting a background plate, robust to cast shadows (method step 1).
+
+Colour model (per pixel, after an optional median filter of image and plate, which
+removes sensor noise without moving edges as a Gaussian blur would): write the
+image colour ``I`` and the plate colour ``B`` as RGB vectors in 8-bit units and split ``I``
+into its part along ``B`` and the rest,
+
+    alpha = (I . B) / |B|^2            brightness ratio (1 = same brightness as the plate)
+    CD    = |I - alpha B|              colour distortion, 8-bit units
+
+A shadow darkens the plate but keeps its chromaticity: ``alpha`` in
+``[shadow_min_ratio, 1]`` and a small ``CD``. A pixel is foreground when
+
+- its chromaticity differs: ``CD > max(chroma_threshold * |I|, noise_floor)``
+  (``CD / |I|`` is the sine of the angle between ``I`` and ``B``; the floor keeps dark,
+  noisy pixels from flipping), or
+- it is darker than any shadow: ``alpha < shadow_min_ratio`` and ``(1 - alpha)|B| > noise_floor``, or
+- it is brighter than the plate: ``alpha > highlight_max_ratio`` and
+  ``(alpha - 1)|B| > noise_floor``.
+
+The raw mask is then cleaned by :func:`clean_mask`: morphological opening and closing,
+small enclosed holes filled, and only the person-sized connected components kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from tracker_core.errors import InputError
+
+__all__ = [
+    "SegmentationConfig",
+    "PlateSegmenter",
+    "segment_with_plate",
+    "colour_foreground",
+    "clean_mask",
+    "check_rgb_image",
+    "check_mask",
+]
+
+
+@dataclass(frozen=True)
+class SegmentationConfig:
+    """Parameters of plate subtraction and of the mask clean-up shared by every segmenter.
+
+    Attributes
+    ----------
+    median_px : int
+        Aperture of the median filter applied to image and plate, px (odd; 0 or 1 = none).
+    chroma_threshold : float
+        Largest sine of the angle between image and plate colour still counted as
+        background (unitless, 0.08 is about 4.6 degrees).
+    shadow_min_ratio : float
+        Darkest brightness ratio ``alpha`` a shadow can have (unitless, in (0, 1)).
+    highlight_max_ratio : float
+        Brightest ratio still counted as background (unitless, >= 1).
+    noise_floor : float
+        Smallest colour or brightness difference that can be foreground, 8-bit RGB units.
+    open_px, close_px : int
+        Diameters of the elliptical opening and closing kernels, px (0 = skip).
+    min_area_fraction : float
+        Smallest connected component kept, as a fraction of the image area.
+    max_components : int
+        Largest number of components kept (the largest ones), e.g. the number of people.
+    max_hole_area_fraction : float
+        Background holes enclosed by the foreground smaller than this fraction of the
+        image area are filled (0 = keep every hole).
+    """
+
+    median_px: int = 3
+    chroma_threshold: float = 0.08
+    shadow_min_ratio: float = 0.35
+    highlight_max_ratio: float = 1.3
+    noise_floor: float = 15.0
+    open_px: int = 3
+    close_px: int = 7
+    min_area_fraction: float = 0.002
+    max_components: int = 4
+    max_hole_area_fraction: float = 0.0005
+
+    def __post_init__(self) -> None:
+        _require(self.median_px in (0, 1) or (self.median_px >= 3 and self.median_px % 2 == 1),
+                 "median_px", self.median_px, "0, 1 or an odd integer >= 3")
+        _require(self.chroma_threshold > 0, "chroma_threshold", self.chroma_threshold, "> 0")
+        _require(0 < self.shadow_min_ratio < 1, "shadow_min_ratio", self.shadow_min_ratio, "in (0, 1)")
+        _require(self.highlight_max_ratio >= 1, "highlight_max_ratio", self.highlight_max_ratio, ">= 1")
+        _require(self.noise_floor >= 0, "noise_floor", self.noise_floor, ">= 0")
+        _require(self.open_px >= 0 and self.close_px >= 0, "open_px/close_px",
+                 (self.open_px, self.close_px), "integers >= 0")
+        _require(0 <= self.min_area_fraction < 1, "min_area_fraction", self.min_area_fraction, "in [0, 1)")
+        _require(self.max_components >= 1, "max_components", self.max_components, ">= 1")
+        _require(0 <= self.max_hole_area_fraction < 1, "max_hole_area_fraction",
+                 self.max_hole_area_fraction, "in [0, 1)")
+
+
+def _require(ok: bool, field: str, value: object, expected: str) -> None:
+    if not ok:
+        raise InputError("SegmentationConfig", field, f"got {value!r}", expected)
+
+
+def check_rgb_image(image: np.ndarray, *, source: str, field: str = "image") -> np.ndarray:
+    """Check that ``image`` is an (H, W, 3) uint8 RGB array and return it as an ndarray.
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and ``field`` when the shape or dtype is wrong.
+    """
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3 or image.shape[0] < 2 or image.shape[1] < 2:
+        raise InputError(source, field, f"shape {image.shape}", "(H, W, 3) RGB with H, W >= 2")
+    if image.dtype != np.uint8:
+        raise InputError(source, field, f"dtype {image.dtype}", "uint8")
+    return image
+
+
+def check_mask(mask: np.ndarray, *, source: str, field: str = "mask",
+               shape: tuple[int, int] | None = None) -> np.ndarray:
+    """Check that ``mask`` is an (H, W) bool array (of ``shape`` when given) and return it."""
+    mask = np.asarray(mask)
+    if mask.ndim != 2 or mask.shape[0] < 2 or mask.shape[1] < 2:
+        raise InputError(source, field, f"shape {mask.shape}", "(H, W) with H, W >= 2")
+    if mask.dtype != np.bool_:
+        raise InputError(source, field, f"dtype {mask.dtype}", "bool")
+    if shape is not None and mask.shape != tuple(shape):
+        raise InputError(source, field, f"shape {mask.shape}", f"{tuple(shape)} like the image")
+    return mask
+
+
+def _as_float(image: np.ndarray, median_px: int) -> np.ndarray:
+    if median_px >= 3:
+        image = cv2.medianBlur(np.ascontiguousarray(image), median_px)
+    return image.astype(np.float32)
+
+
+def colour_foreground(image_f: np.ndarray, plate_f: np.ndarray, plate_norm2: np.ndarray,
+                      config: SegmentationConfig) -> np.ndarray:
+    """Per-pixel shadow-robust colour test, before any clean-up.
+
+    Parameters
+    ----------
+    image_f, plate_f : ndarray of shape (H, W, 3) and dtype float32
+        Image and plate colours, 8-bit units (already median-filtered as the config asks).
+    plate_norm2 : ndarray of shape (H, W) and dtype float32
+        ``|B|^2`` of the plate, precomputed.
+    config : SegmentationConfig
+
+    Returns
+    -------
+    mask : ndarray of shape (H, W) and dtype bool
+        True where the pixel differs from the plate by more than a shadow would.
+    """
+    dot = np.einsum("ijk,ijk->ij", image_f, plate_f)
+    alpha = dot / np.maximum(plate_norm2, 1e-6)
+    image_norm2 = np.einsum("ijk,ijk->ij", image_f, image_f)
+    # |I - alpha B|^2 = |I|^2 - alpha^2 |B|^2 (I splits into orthogonal parts).
+    cd2 = np.maximum(image_norm2 - alpha * dot, 0.0)
+    floor2 = np.float32(config.noise_floor) ** 2
+    colour = cd2 > np.maximum(np.float32(config.chroma_threshold) ** 2 * image_norm2, floor2)
+    plate_norm = np.sqrt(plate_norm2)
+    darker = (alpha < config.shadow_min_ratio) & ((1.0 - alpha) * plate_norm > config.noise_floor)
+    brighter = (alpha > config.highlight_max_ratio) & ((alpha - 1.0) * plate_norm > config.noise_floor)
+    return colour | darker | brighter
+
+
+def _ellipse(diameter_px: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (diameter_px, diameter_px))
+
+
+def clean_mask(raw: np.ndarray, config: SegmentationConfig) -> np.ndarray:
+    """Morphology, hole filling and connected-component selection of a raw foreground mask.
+
+    Parameters
+    ----------
+    raw : ndarray of shape (H, W) and dtype bool
+        Raw per-pixel foreground.
+    config : SegmentationConfig
+        Uses ``open_px``, ``close_px``, ``max_hole_area_fraction``, ``min_area_fraction``
+        and ``max_components``.
+
+    Returns
+    -------
+    mask : ndarray of shape (H, W) and dtype bool
+        The kept components (possibly none: an all-False mask is a valid answer).
+    """
+    raw = check_mask(raw, source="clean_mask", field="raw")
+    m = raw.astype(np.uint8)
+    if config.open_px > 1:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _ellipse(config.open_px))
+    if config.close_px > 1:
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _ellipse(config.close_px))
+    area = m.shape[0] * m.shape[1]
+    if config.max_hole_area_fraction > 0 and m.any():
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(1 - m, connectivity=4)
+        h, w = m.shape
+        x, y, bw, bh, a = (stats[:, i] for i in range(5))
+        enclosed = (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h)
+        small = enclosed & (a < config.max_hole_area_fraction * area)
+        small[0] = False  # label 0 is the foreground itself
+        if small.any():
+            m[small[labels]] = 1
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n <= 1:
+        return np.zeros(raw.shape, dtype=bool)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    order = np.argsort(-areas, kind="stable")[: config.max_components]
+    keep_labels = 1 + order[areas[order] >= config.min_area_fraction * area]
+    keep = np.zeros(n, dtype=bool)
+    keep[keep_labels] = True
+    return keep[labels]
+
+
+class PlateSegmenter:
+    """Plate subtraction with the plate's filtering and float conversion cached.
+
+    Parameters
+    ----------
+    plate : ndarray of shape (H, W, 3) and dtype uint8
+        Background plate, RGB.
+    config : SegmentationConfig
+
+    Examples
+    --------
+    >>> seg = PlateSegmenter(plate, SegmentationConfig())   # doctest: +SKIP
+    >>> mask = seg(image)                                    # doctest: +SKIP
+    """
+
+    def __init__(self, plate: np.ndarray, config: SegmentationConfig = SegmentationConfig()) -> None:
+        plate = check_rgb_image(plate, source="PlateSegmenter", field="plate")
+        self.config = config
+        self.shape = plate.shape
+        self._plate_f = _as_float(plate, config.median_px)
+        self._plate_norm2 = np.einsum("ijk,ijk->ij", self._plate_f, self._plate_f)
+
+    def raw(self, image: np.ndarray) -> np.ndarray:
+        """Per-pixel foreground before clean-up, (H, W) bool."""
+        image = check_rgb_image(image, source="PlateSegmenter", field="image")
+        if image.shape != self.shape:
+            raise InputError("PlateSegmenter", "image", f"shape {image.shape}",
+                             f"the plate's shape {self.shape}")
+        return colour_foreground(_as_float(image, self.config.median_px), self._plate_f,
+                                 self._plate_norm2, self.config)
+
+    def __call__(self, image: np.ndarray) -> np.ndarray:
+        """Silhouette of ``image``, (H, W) bool; all False when nobody is in view."""
+        return clean_mask(self.raw(image), self.config)
+
+
+def segment_with_plate(image: np.ndarray, plate: np.ndarray,
+                       config: SegmentationConfig = SegmentationConfig()) -> np.ndarray:
+    """Silhouette of the person (or people) in ``image`` against a background plate.
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W, 3) and dtype uint8
+        Camera image, RGB.
+    plate : ndarray of shape (H, W, 3) and dtype uint8
+        The same camera's empty background, RGB.
+    config : SegmentationConfig
+
+    Returns
+    -------
+    mask : ndarray of shape (H, W) and dtype bool
+        True on the person; all False when the image matches the plate.
+
+    Raises
+    ------
+    InputError
+        When either array is not (H, W, 3) uint8 or their shapes differ.
+    """
+    image = check_rgb_image(image, source="segment_with_plate", field="image")
+    plate = check_rgb_image(plate, source="segment_with_plate", field="plate")
+    if image.shape != plate.shape:
+        raise InputError("segment_with_plate", "plate", f"shape {plate.shape}",
+                         f"the image's shape {image.shape}")
+    return PlateSegmenter(plate, config)(image)
