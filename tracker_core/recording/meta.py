@@ -41,6 +41,9 @@ class RecordingMeta:
         Number of persons in the scene (>= 1).
     name : str or None
         Display name; None: the recording folder's name.
+    synth : dict or None
+        The ``[synth]`` table of a synthetic recording: the config that generated it
+        (provenance only; loading does not interpret it).
     source : str
         Where these values came from (a file path, or ``"defaults"``); used in error messages.
     """
@@ -49,6 +52,7 @@ class RecordingMeta:
     up_axis: str = "auto"
     persons: int = 1
     name: str | None = None
+    synth: dict[str, Any] | None = None
     source: str = "defaults"
 
     def __post_init__(self) -> None:
@@ -67,6 +71,8 @@ class RecordingMeta:
             raise RecordingError(src, "persons", f"{self.persons}", "at least 1")
         if self.name is not None and (not isinstance(self.name, str) or not self.name.strip()):
             raise RecordingError(src, "name", f"{self.name!r}", "a non-empty string")
+        if self.synth is not None and not isinstance(self.synth, dict):
+            raise RecordingError(src, "synth", f"{type(self.synth).__name__}", "a table")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str | Path = "recording.toml") -> "RecordingMeta":

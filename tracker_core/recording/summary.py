@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from tracker_core.recording.recording import Recording
 
 
@@ -39,7 +41,7 @@ def format_inspect(recording: Recording) -> str:
     counts = recording.frames.counts
     rows = []
     for cam in recording.rig:
-        c = cam.centre_in_world
+        c = np.round(cam.centre_in_world, 3) + 0.0  # + 0.0 turns -0.0 into 0.0
         plate = recording.layout.backgrounds.get(cam.name)
         rows.append([
             cam.name,

@@ -63,5 +63,11 @@ def config_from_args(args: argparse.Namespace) -> SynthConfig:
 
 def run(args: argparse.Namespace) -> int:
     summary = synthesize(args.out, config_from_args(args), overwrite=args.overwrite)
-    print(summary.describe() if hasattr(summary, "describe") else summary)
+    print(
+        f"wrote {summary.out_folder}: {summary.n_cameras} cameras x {summary.n_frames} frames, "
+        f"{summary.n_persons} person(s)\n"
+        f"  render {summary.seconds_render:.1f} s ({summary.render_seconds_per_frame * 1000:.0f} ms per "
+        f"multi-view frame), encode {summary.seconds_encode:.1f} s, total {summary.seconds_total:.1f} s\n"
+        f"  ground truth: {', '.join(str(p.relative_to(summary.out_folder)) for p in summary.trc)}"
+    )
     return 0

@@ -93,3 +93,14 @@ def test_not_utf8(tmp_path):
 def test_constructor_validates_too():
     with pytest.raises(RecordingError, match=r"defaults: persons: -1, expected at least 1"):
         RecordingMeta(persons=-1)
+
+
+def test_synth_table_is_kept_as_provenance(tmp_path):
+    # Regression: a synthetic recording's [synth] table made loading fail with "unknown key".
+    path = tmp_path / "recording.toml"
+    path.write_text('fps = 30.0\n\n[synth]\nmotion = "walk"\nn_cameras = 2\n')
+    meta = load_meta(path)
+    assert meta.synth == {"motion": "walk", "n_cameras": 2}
+    path.write_text('fps = 30.0\nsynth = 3\n')
+    with pytest.raises(RecordingError, match=r"recording.toml: synth: int, expected a table"):
+        load_meta(path)
