@@ -11,7 +11,8 @@ blueprint and the tests::
     /cam01/image/field              Transform3D scale (static); DepthImage |T| per frame
     /cam01/image/model_contour      Points2D coloured by T, per iteration
     /cam01/image/forces             Arrows2D, per iteration
-    /person1/mesh                   Mesh3D: faces static, vertices per k-th iteration + result
+    /person1/mesh/<link>            Mesh3D in the link frame (static); Transform3D
+                                    world_from_link per (k-th) iteration and result
     /person1/skeleton               LineStrips3D bones, per iteration + result
     /person1/joints                 Points3D markers with names, per iteration + result
     /person1/moments                Arrows3D per-joint moments, per iteration
@@ -113,6 +114,10 @@ class PersonPaths:
     def mesh(self) -> str:
         return f"{self.root}/mesh"
 
+    def link(self, name: str) -> str:
+        """The mesh piece of one link (skeleton link name), posed by its Transform3D."""
+        return f"{self.mesh}/{name}"
+
     @property
     def skeleton(self) -> str:
         return f"{self.root}/skeleton"
@@ -176,7 +181,7 @@ def default_blueprint(camera_names: Sequence[str], *, grid_columns: int = 2) -> 
                      name="cameras")
     return rrb.Blueprint(
         rrb.Horizontal(left, right, column_shares=[1, 1]),
-        rrb.TimePanel(timeline=FRAME_TIMELINE, state="collapsed"),
+        rrb.TimePanel(timeline=FRAME_TIMELINE, state="collapsed", play_state="following"),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         collapse_panels=False,

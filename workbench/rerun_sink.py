@@ -5,14 +5,16 @@ diagnostics, :func:`~workbench.rerun_frames.frame_log` turns them into plain arr
 :class:`RerunSink` logs them. Without a sink nothing is logged or computed.
 
 Entity paths and timelines: :mod:`workbench.rerun_blueprint`. Constants (cameras, the
-config, the mesh faces, colours) are logged once with ``static=True``; the stream is
-written to a temporary file next to ``path`` while the run goes on and renamed to ``path``
-by :meth:`RerunSink.close`, so ``path`` is always a complete recording.
+config, colours, each link's piece of the body mesh) are logged once with ``static=True``;
+the stream goes to a temporary file next to ``path`` while the run goes on and is renamed
+to ``path`` by :meth:`RerunSink.close`, so ``path`` is always a complete recording.
 
-What is heavy is kept small: camera images are JPEG, the distance field is downsampled
-(``field_downsample``) and logged as ``|T|`` in 0.1 px steps (uint16), the mesh is logged
-every ``mesh_every``-th iteration (and the first, the last and the result), and the
-silhouette as a uint8 class image, which the file's LZ4 compression shrinks to a few KB.
+What is heavy is kept small: camera images are JPEG; the silhouette is a uint8 class image
+at 1 / ``mask_downsample`` resolution (the file's LZ4 shrinks it to a few KB); the distance
+field is ``|T|`` at 1 / ``field_downsample`` resolution in 0.1 px steps (uint16); the body
+mesh is static per link, so a pose costs one Transform3D per link (15 x 12 floats) instead
+of the vertices; forces are drawn for every ``force_stride``-th point. Both downsampled
+images carry a static Transform3D scale, so they overlay the camera image pixel for pixel.
 
 Open a recording with ``rerun FILE.rrd`` (or ``rerun --web-viewer FILE.rrd``).
 """
@@ -29,13 +31,14 @@ import cv2
 import numpy as np
 import rerun as rr
 
-from tracker_core.body import MARKER_NAMES, Skeleton, forward_kinematics, joint_axes_world
+from tracker_core.body import MARKER_NAMES, Pose, Skeleton, forward_kinematics, joint_axes_world
 from tracker_core.errors import FieldtrackError, InputError
 from tracker_core.geometry.rig import CameraRig
 from workbench.rerun_blueprint import (
     CONFIG, EVENTS, FIT, FRAME_TIMELINE, ITERATION_TIMELINE, RESIDUAL, TIMING,
     CameraPaths, PersonPaths, default_blueprint,
 )
+from workbench.rerun_columns import ColumnBatch
 from workbench.rerun_frames import CameraFrameLog, FrameLog, IterationLog, frame_log
 
 __all__ = ["BONES", "PERSON_COLOURS", "RerunSink", "colour_by_T"]
@@ -50,8 +53,14 @@ _BONE_INDEX = np.array([[MARKER_NAMES.index(a), MARKER_NAMES.index(b)] for a, b 
 #: RGB per person (cycled).
 PERSON_COLOURS = ((255, 140, 0), (0, 160, 255), (80, 200, 80), (220, 60, 200))
 
-_GREY = np.array([128, 128, 128], np.uint8)
-_FIELD_METER = 10.0  # DepthImage units per px: |T| is stored in 0.1 px steps
+BATCH_SECS = 5.0
+BATCH_BYTES = 16 * 1024 * 1024
+"""Rerun's batcher gathers rows into chunks for this long or this many bytes, whichever
+comes first: fewer, larger chunks (each carries its Arrow schema) with bounded memory."""
+
+FIELD_UNITS_PER_PX = 10.0
+"""The field image stores ``|T|`` in 0.1 px steps; Rerun's ``meter`` = this, so the viewer's
+"m" reads as px."""
 
 
 def colour_by_T(T: np.ndarray, kept: np.ndarray, *, scale_px: float = 10.0) -> np.ndarray:
@@ -72,10 +81,17 @@ def colour_by_T(T: np.ndarray, kept: np.ndarray, *, scale_px: float = 10.0) -> n
     t = np.clip(np.asarray(T, np.float64) / scale_px, -1.0, 1.0)[:, None]
     white = np.array([240.0, 240.0, 240.0])
     blue, red = np.array([30.0, 90.0, 255.0]), np.array([255.0, 40.0, 20.0])
-    rgb = np.where(t < 0, white + (-t) * (blue - white), white + t * (red - white))
+    rgb = np.where(t < 0, white - t * (blue - white), white + t * (red - white))
     out = rgb.round().astype(np.uint8)
-    out[~np.asarray(kept, bool)] = _GREY
+    out[~np.asarray(kept, bool)] = (128, 128, 128)
     return out
+
+
+def _downsample(a: np.ndarray, k: int, interpolation: int) -> np.ndarray:
+    if k == 1:
+        return a
+    h, w = a.shape[:2]
+    return cv2.resize(a, (max(1, w // k), max(1, h // k)), interpolation=interpolation)
 
 
 class RerunSink:
@@ -86,19 +102,23 @@ class RerunSink:
     path : str or Path
         The recording to write (``.rrd``); replaced on :meth:`close`.
     rig : CameraRig
-        The recording's cameras (all of them; views of a subset are fine).
+        The recording's cameras (views of a subset of them are fine).
     skeleton : Skeleton
     config_text : str
         The run's configuration (TOML text), logged as a text document.
     bodies : sequence of BodyModel, keyword-only
         Each person's model (``.dims``, ``.mesh``); may also be given to :meth:`log_static`.
     log_iterations : bool, keyword-only
-        Log every fit iteration (contours, forces, skeleton, moments); False logs only
-        each frame's last iteration and its result.
+        Log every fit iteration; False logs only each frame's last iteration and its result.
     mesh_every : int, keyword-only
-        Log the per-iteration mesh every this many iterations (and the first and last).
-    field_downsample : int, keyword-only
-        The distance field is logged at 1 / this resolution.
+        Pose the mesh at every this many iterations (always the first and the result); the
+        skeleton, moments and updates are logged at every iteration.
+    mask_downsample, field_downsample : int, keyword-only
+        The silhouette and the distance field are logged at 1 / this resolution.
+    contour_stride : int, keyword-only
+        Log every this many points of the projected model contour (sampled every 2 px).
+    force_stride : int, keyword-only
+        Draw the force of every this many kept points of the logged contour.
     jpeg_quality : int, keyword-only
     moment_scale_m : float, keyword-only
         Length of a moment arrow per unit of moment (m per m^2).
@@ -109,17 +129,21 @@ class RerunSink:
 
         with RerunSink("run.rrd", rig, DEFAULT_SKELETON, toml_text, bodies=bodies) as sink:
             for ...:
-                sink.log_frame(frame_log(result, observation=obs, images=images))
+                sink.on_frame(result, observation, images, records=fit.records)
     """
 
     def __init__(self, path: str | Path, rig: CameraRig, skeleton: Skeleton, config_text: str = "",
-                 *, bodies: Sequence = (), log_iterations: bool = True, mesh_every: int = 5,
-                 field_downsample: int = 4, jpeg_quality: int = 75, moment_scale_m: float = 0.5,
-                 update_scale_m: float = 2.0, application_id: str = "fieldtrack") -> None:
-        for name, value, low in (("mesh_every", mesh_every, 1), ("field_downsample", field_downsample, 1),
-                                 ("jpeg_quality", jpeg_quality, 1)):
-            if int(value) != value or value < low:
-                raise InputError("RerunSink", name, f"got {value!r}", f"an integer >= {low}")
+                 *, bodies: Sequence = (), log_iterations: bool = True, mesh_every: int = 1,
+                 mask_downsample: int = 2, field_downsample: int = 4, contour_stride: int = 2,
+                 force_stride: int = 2,
+                 jpeg_quality: int = 75, moment_scale_m: float = 0.2, update_scale_m: float = 1.0,
+                 application_id: str = "fieldtrack") -> None:
+        for name, value, high in (("mesh_every", mesh_every, 10**6), ("mask_downsample", mask_downsample, 16),
+                                  ("field_downsample", field_downsample, 16),
+                                  ("contour_stride", contour_stride, 10**6),
+                                  ("force_stride", force_stride, 10**6), ("jpeg_quality", jpeg_quality, 100)):
+            if isinstance(value, bool) or int(value) != value or not 1 <= value <= high:
+                raise InputError("RerunSink", name, f"got {value!r}", f"an integer in [1, {high}]")
         if not isinstance(rig, CameraRig) or not len(rig):
             raise InputError("RerunSink", "rig", f"a {type(rig).__name__}", "a non-empty CameraRig")
         self.path = Path(path)
@@ -129,13 +153,19 @@ class RerunSink:
         self.rig, self.skeleton, self.config_text = rig, skeleton, str(config_text)
         self.bodies = tuple(bodies)
         self.log_iterations, self.mesh_every = bool(log_iterations), int(mesh_every)
-        self.field_downsample, self.jpeg_quality = int(field_downsample), int(jpeg_quality)
+        self.mask_downsample, self.field_downsample = int(mask_downsample), int(field_downsample)
+        self.contour_stride, self.force_stride = int(contour_stride), int(force_stride)
+        self.jpeg_quality = int(jpeg_quality)
         self.moment_scale_m, self.update_scale_m = float(moment_scale_m), float(update_scale_m)
+        self._link_names = tuple(link.name for link in skeleton.links)
+        self._joint_names = [j.name for j in skeleton.joints]
         self._tick = 0
         self._static_done = False
         self._closed = False
         self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-        self._stream = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
+        batching = rr.ChunkBatcherConfig(flush_tick=BATCH_SECS, flush_num_bytes=BATCH_BYTES)
+        self._stream = rr.RecordingStream(application_id, recording_id=uuid.uuid4(),
+                                          batcher_config=batching)
         if not self._stream.is_enabled():
             raise FieldtrackError(f"{self.path}: Rerun logging is disabled (RERUN=off in the "
                                   "environment?), expected it enabled to write a recording")
@@ -150,6 +180,10 @@ class RerunSink:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
     def close(self) -> Path:
         """Flush, finish the file and move it to ``path``; idempotent. Returns ``path``.
 
@@ -158,6 +192,7 @@ class RerunSink:
         """
         if not self._closed:
             self._closed = True
+            self.log_static()
             self._stream.flush()
             self._stream.disconnect()
             os.replace(self._tmp, self.path)
@@ -166,12 +201,12 @@ class RerunSink:
     # ----- static ------------------------------------------------------------------------------
 
     def log_static(self, bodies: Sequence | None = None) -> None:
-        """Log what never changes: world axes, cameras, config, colours, mesh faces.
+        """Log what never changes: world axes, cameras, config, colours, mesh pieces.
 
         Called by the first :meth:`log_frame` if not before; ``bodies`` (BodyModel, one per
-        person) replaces the constructor's.
+        person) replaces the constructor's. Only the first call logs.
         """
-        if bodies is not None:
+        if bodies is not None and not self._static_done:
             self.bodies = tuple(bodies)
         if self._static_done:
             return
@@ -187,27 +222,45 @@ class RerunSink:
             s.log(p.image, rr.Pinhole(image_from_camera=cam.K, width=cam.width, height=cam.height,
                                       camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.4),
                   static=True)
-            k = float(self.field_downsample)
-            s.log(p.field, rr.Transform3D(scale=[k, k, 1.0]), static=True)
+            for path, k in ((p.silhouette, self.mask_downsample), (p.field, self.field_downsample)):
+                s.log(path, rr.Transform3D(scale=[float(k), float(k), 1.0]), static=True)
         if self.config_text:
             s.log(CONFIG, rr.TextDocument(f"```toml\n{self.config_text}\n```",
                                           media_type=rr.MediaType.MARKDOWN), static=True)
         for i, body in enumerate(self.bodies):
             pp, colour = PersonPaths(i), PERSON_COLOURS[i % len(PERSON_COLOURS)]
-            s.log(pp.mesh, rr.Mesh3D.from_fields(triangle_indices=np.asarray(body.mesh.faces, np.uint32),
-                                                 albedo_factor=(*colour, 255)), static=True)
+            mesh = body.mesh
+            for link in np.unique(mesh.face_link):  # every face lies in one link's frame
+                verts, local = np.unique(mesh.faces[mesh.face_link == link], return_inverse=True)
+                s.log(pp.link(self._link_names[link]), rr.Mesh3D(
+                    vertex_positions=mesh.vertices_in_link[verts].astype(np.float32),
+                    vertex_normals=mesh.normals_in_link[verts].astype(np.float32),
+                    triangle_indices=local.reshape(-1, 3).astype(np.uint32),
+                    albedo_factor=(*colour, 255)), static=True)
             s.log(pp.skeleton, rr.LineStrips3D.from_fields(colors=[colour], radii=[0.01]), static=True)
             s.log(pp.joints, rr.Points3D.from_fields(labels=list(MARKER_NAMES), colors=[colour],
                                                      radii=[0.02], show_labels=False), static=True)
+            s.log(pp.moments, rr.Arrows3D.from_fields(colors=[(255, 0, 255)], radii=[0.006],
+                                                      labels=self._joint_names, show_labels=False),
+                  static=True)
+            s.log(pp.updates, rr.Arrows3D.from_fields(colors=[(0, 220, 120)], radii=[0.005],
+                                                      labels=list(self.skeleton.dof_names),
+                                                      show_labels=False), static=True)
 
     # ----- per frame ---------------------------------------------------------------------------
 
     def on_frame(self, result, observation=None, images: Sequence[np.ndarray] | None = None, *,
                  records: Sequence = ()) -> None:
-        """The track loop's per-frame hook: adapt the core's types and :meth:`log_frame`.
+        """The track loop's per-frame hook: adapt the core's types, then :meth:`log_frame`.
 
-        ``images`` are the frame's RGB images in rig order (as the observer took them);
-        ``records`` the fit's ``IterationRecord`` values when it kept them.
+        Parameters
+        ----------
+        result : FrameResult
+        observation : FrameObservation, optional
+        images : sequence of ndarray (H, W, 3) uint8, optional
+            The frame's RGB images in rig order (as given to ``Observer.observe``).
+        records : sequence of IterationRecord, keyword-only
+            The fit's ``FitResult.records`` when it kept them.
         """
         named = None if images is None else dict(zip(self.rig.names, images))
         self.log_frame(frame_log(result, observation=observation, images=named, records=records))
@@ -215,7 +268,7 @@ class RerunSink:
     __call__ = on_frame
 
     def log_frame(self, frame: FrameLog) -> None:
-        """Log one frame: observations, then each iteration, then the result."""
+        """Log one frame: its observations, then each fit iteration, then its result."""
         if self._closed:
             raise InputError(str(self.path), None, "log_frame after close", "log before close()")
         if not isinstance(frame, FrameLog):
@@ -228,11 +281,13 @@ class RerunSink:
         for cam in frame.cameras:
             self._log_camera(cam)
         steps = frame.steps if self.log_iterations else frame.steps[-1:]
+        batch = ColumnBatch(FRAME_TIMELINE, frame.frame, ITERATION_TIMELINE)
         for k, step in enumerate(steps):
-            s.set_time(ITERATION_TIMELINE, sequence=self._tick + k)
-            mesh = k == 0 or k == len(steps) - 1 or k % self.mesh_every == 0
-            self._log_step(step, with_mesh=mesh)
+            self._add_step(batch, self._tick + k, step, with_mesh=k % self.mesh_every == 0)
         self._tick += len(steps)
+        for i, pose in enumerate(frame.poses):
+            self._add_body(batch, self._tick, i, pose, with_mesh=True)
+        batch.send(s)  # before the result's scalars; the rows above are in tick order
         s.set_time(ITERATION_TIMELINE, sequence=self._tick)
         self._log_result(frame)
         self._tick += 1
@@ -245,8 +300,10 @@ class RerunSink:
             if ok:
                 s.log(p.image, rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
         if cam.silhouette is not None:
-            s.log(p.silhouette, rr.SegmentationImage(np.asarray(cam.silhouette, np.uint8)))
-        if not cam.used:  # left out: its contours and forces are stale
+            mask = _downsample(np.asarray(cam.silhouette, np.uint8), self.mask_downsample,
+                               cv2.INTER_NEAREST)
+            s.log(p.silhouette, rr.SegmentationImage(mask))
+        if not cam.used:  # left out of this frame: its contours and forces would be stale
             for path in (p.contour, p.field, p.model_contour, p.forces):
                 s.log(path, rr.Clear(recursive=False))
             return
@@ -254,67 +311,58 @@ class RerunSink:
             s.log(p.contour, rr.LineStrips2D([np.vstack([c, c[:1]]) for c in cam.contour],
                                              colors=[(255, 255, 0)], radii=[1.0]))
         if cam.field is not None:
-            s.log(p.field, self._field_image(cam.field))
+            a = _downsample(np.abs(np.asarray(cam.field, np.float32)), self.field_downsample,
+                            cv2.INTER_AREA)
+            q = np.clip(np.rint(a * FIELD_UNITS_PER_PX), 0, 65535).astype(np.uint16)
+            top = max(float(np.percentile(a, 99)), 1.0)
+            s.log(p.field, rr.DepthImage(q, meter=FIELD_UNITS_PER_PX, colormap="turbo",
+                                         depth_range=[0.0, top], magnification_filter="linear"))
 
-    def _field_image(self, T: np.ndarray) -> rr.DepthImage:
-        a = np.abs(np.asarray(T, np.float32))
-        k = self.field_downsample
-        if k > 1:
-            h, w = a.shape
-            a = cv2.resize(a, (max(1, w // k), max(1, h // k)), interpolation=cv2.INTER_AREA)
-        q = np.clip(np.rint(a * _FIELD_METER), 0, 65535).astype(np.uint16)
-        top = float(np.percentile(a, 99)) if a.size else 1.0
-        return rr.DepthImage(q, meter=_FIELD_METER, colormap="turbo",
-                             depth_range=[0.0, max(top, 1.0)], magnification_filter="linear")
-
-    def _log_step(self, step: IterationLog, *, with_mesh: bool) -> None:
-        s = self._stream
-        s.log(f"{FIT}/residual_px", rr.Scalars(step.residual_px))
+    def _add_step(self, batch: ColumnBatch, tick: int, step: IterationLog, *, with_mesh: bool) -> None:
+        batch.add(f"{FIT}/residual_px", rr.Scalars, tick, scalars=[step.residual_px])
         for cam in step.cameras:
             p = CameraPaths(cam.name)
-            s.log(p.model_contour, rr.Points2D(cam.pixels, colors=colour_by_T(cam.T, cam.kept),
-                                               radii=[1.5]))
-            kept = cam.kept
-            s.log(p.forces, rr.Arrows2D(origins=cam.pixels[kept], vectors=cam.forces[kept],
-                                        colors=[(0, 255, 255)], radii=[0.5]))
+            every = slice(None, None, self.contour_stride)
+            px, kept = cam.pixels[every], cam.kept[every]
+            batch.add(p.model_contour, rr.Points2D, tick, positions=px,
+                      colors=colour_by_T(cam.T[every], kept))
+            sel = np.flatnonzero(kept)[::self.force_stride]
+            batch.add(p.forces, rr.Arrows2D, tick, origins=px[sel], vectors=cam.forces[every][sel])
         for i, pose in enumerate(step.poses):
-            kin = self._log_body(i, pose, with_mesh=with_mesh)
+            kin = self._add_body(batch, tick, i, pose, with_mesh=with_mesh)
             if kin is None:
                 continue
             pp = PersonPaths(i)
             if i < len(step.moments):
-                m = np.asarray(step.moments[i], np.float64)
-                s.log(pp.moments, rr.Arrows3D(origins=kin.joint_positions, vectors=m * self.moment_scale_m,
-                                              colors=[(255, 0, 255)], radii=[0.006],
-                                              labels=[j.name for j in self.skeleton.joints],
-                                              show_labels=False))
+                m = np.asarray(step.moments[i], np.float64) * self.moment_scale_m
+                batch.add(pp.moments, rr.Arrows3D, tick, origins=kin.joint_positions, vectors=m)
             if i < len(step.dphi):
                 dphi = np.asarray(step.dphi[i], np.float64)
                 axes, pivots = joint_axes_world(self.skeleton, self.bodies[i].dims, pose)
-                s.log(pp.updates, rr.Arrows3D(origins=pivots, vectors=axes * (dphi * self.update_scale_m)[:, None],
-                                              colors=[(0, 220, 120)], radii=[0.005],
-                                              labels=list(self.skeleton.dof_names), show_labels=False))
-                s.log(pp.dphi, rr.BarChart(dphi, abscissa=np.arange(len(dphi), dtype=np.float64)))
+                batch.add(pp.updates, rr.Arrows3D, tick, origins=pivots,
+                          vectors=axes * (dphi * self.update_scale_m)[:, None])
+                self._stream.set_time(ITERATION_TIMELINE, sequence=tick)
+                self._stream.log(pp.dphi, rr.BarChart(dphi))
 
-    def _log_body(self, i: int, pose, *, with_mesh: bool):
-        """Skeleton, markers and (optionally) the mesh of person ``i``; its Kinematics."""
+    def _add_body(self, batch: ColumnBatch, tick: int, i: int, pose: Pose, *, with_mesh: bool):
+        """Skeleton, markers and (optionally) the mesh pose of person ``i``; its Kinematics."""
         if i >= len(self.bodies):
             return None
-        body, pp, s = self.bodies[i], PersonPaths(i), self._stream
-        kin = forward_kinematics(self.skeleton, body.dims, pose)
-        if not np.isfinite(kin.markers).all():
+        pp = PersonPaths(i)
+        kin = forward_kinematics(self.skeleton, self.bodies[i].dims, pose)
+        if not np.isfinite(kin.world_from_link).all():
             return None
-        s.log(pp.skeleton, rr.LineStrips3D.from_fields(strips=kin.markers[_BONE_INDEX]))
-        s.log(pp.joints, rr.Points3D.from_fields(positions=kin.markers))
+        batch.add(pp.skeleton, rr.LineStrips3D, tick, strips=kin.markers[_BONE_INDEX])
+        batch.add(pp.joints, rr.Points3D, tick, positions=kin.markers)
         if with_mesh:
-            s.log(pp.mesh, rr.Mesh3D.from_fields(vertex_positions=body.mesh.vertices(kin).astype(np.float32),
-                                                 vertex_normals=body.mesh.normals(kin).astype(np.float32)))
+            for link, name in enumerate(self._link_names):
+                wfl = kin.world_from_link[link]
+                batch.add(pp.link(name), rr.Transform3D, tick, translation=wfl[None, :3, 3],
+                          mat3x3=wfl[None, :3, :3])
         return kin
 
     def _log_result(self, frame: FrameLog) -> None:
         s = self._stream
-        for i, pose in enumerate(frame.poses):
-            self._log_body(i, pose, with_mesh=True)
         if math.isfinite(frame.residual_px):
             s.log(f"{RESIDUAL}/all", rr.Scalars(frame.residual_px))
         for name, value in frame.residual_per_camera.items():

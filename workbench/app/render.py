@@ -26,6 +26,7 @@ from tracker_core.tracking.observe import CameraView
 from workbench.app.overlays import (
     DisplayScale,
     colourise_field,
+    downsize,
     draw_forces,
     draw_label,
     draw_markers,
@@ -37,7 +38,8 @@ from workbench.app.overlays import (
 )
 from workbench.app.posing import bone_segments
 
-__all__ = ["GHOST_COLOUR", "PERSON_COLOURS", "CameraLayers", "compose_camera", "project_markers"]
+__all__ = ["GHOST_COLOUR", "PERSON_COLOURS", "CameraLayers", "compose_camera", "person_colour",
+           "project_markers", "thumbnails"]
 
 PERSON_COLOURS: tuple[tuple[int, int, int], ...] = (
     (255, 140, 0), (0, 160, 255), (80, 200, 80), (220, 60, 200),
@@ -145,6 +147,4 @@ def compose_camera(layers: CameraLayers, mode: str, *, name: str = "", frame: in
 
 def thumbnails(images: Sequence[np.ndarray], width: int) -> list[np.ndarray]:
     """Each image shrunk to ``width`` px (for the frustums), aspect kept."""
-    from workbench.app.overlays import downsize
-
     return [downsize(im, width)[0] for im in images]

@@ -37,12 +37,14 @@ from tracker_core.tracking.config import TrackerConfig
 from tracker_core.tracking.tracker import FrameResult
 from workbench.app.posing import ROOT
 
-__all__ = ["CHANGE_KINDS", "VIEWS", "StartPoint", "WorkbenchState", "config_value", "config_with"]
+__all__ = ["CHANGE_KINDS", "FLAGS", "VIEWS", "StartPoint", "WorkbenchState", "config_value", "config_with"]
 
 CHANGE_KINDS = ("frame", "track", "config", "pose", "status")
 VIEWS = ("image", "silhouette", "field")
 """What a camera shows: the raw image, the silhouette, or the distance field as a heat map."""
 
+FLAGS = ("show_mesh", "show_ground_truth", "show_forces", "show_gizmos", "follow_tracking")
+"""Boolean view settings (:meth:`WorkbenchState.set_flag`)."""
 DEFAULT_HEIGHT_M = 1.75
 
 
@@ -146,6 +148,9 @@ class WorkbenchState:
         self.show_ground_truth = True
         self.show_forces = True
         self.follow_tracking = True
+        self.show_gizmos = True
+        self.busy = ""
+        """Name of the running job ("" when idle)."""
         self.person = 0
         self.joint = ROOT
         self.results: dict[int, FrameResult] = {}
@@ -167,6 +172,12 @@ class WorkbenchState:
         """What changed since the last call (and forget it)."""
         out, self.changes = self.changes, set()
         return out
+
+    def set_busy(self, job: str) -> None:
+        """Name the running job ("" when idle)."""
+        if job != self.busy:
+            self.busy = job
+            self.mark("status")
 
     def set_status(self, text: str) -> None:
         if text != self.status:
@@ -229,10 +240,9 @@ class WorkbenchState:
             self.mark("frame")
 
     def set_flag(self, name: str, value: bool) -> None:
-        """One of ``show_mesh``, ``show_ground_truth``, ``show_forces``, ``follow_tracking``."""
-        if name not in ("show_mesh", "show_ground_truth", "show_forces", "follow_tracking"):
-            raise InputError("view", name, "unknown flag",
-                             "show_mesh, show_ground_truth, show_forces or follow_tracking")
+        """One of :data:`FLAGS` (what is drawn, and whether the frame follows the tracker)."""
+        if name not in FLAGS:
+            raise InputError("view", name, "unknown flag", f"one of {', '.join(FLAGS)}")
         if getattr(self, name) != bool(value):
             setattr(self, name, bool(value))
             self.mark("frame")
