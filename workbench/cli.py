@@ -13,9 +13,9 @@ import sys
 from collections.abc import Sequence
 
 from tracker_core.errors import FieldtrackError
-from workbench.commands import demo, inspect, synth
+from workbench.commands import bench, demo, inspect, serve, synth, track
 
-_COMMANDS = (synth, inspect, demo)
+_COMMANDS = (synth, inspect, track, serve, demo, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:

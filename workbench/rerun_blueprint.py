@@ -1,4 +1,4 @@
-"""Entity paths and the default viewer layout of fieldtrack's Rerun recordings.
+"""Entity paths, colours and the default viewer layout of fieldtrack's Rerun recordings.
 
 The paths mirror the scene tree (Rerun's convention), written once here for the sink, the
 blueprint and the tests::
@@ -25,6 +25,9 @@ blueprint and the tests::
     /events                         TextLog (re-initialisations...)
     /config                         TextDocument (static)
 
+2D entities are in the image's pixels, Rerun's way: pixel (0, 0) spans [0, 1] x [0, 1], so
+fieldtrack's (u, v) is logged as (u + 0.5, v + 0.5) (and the Pinhole's cx, cy with it).
+
 Timelines: ``frame`` (recording frame index) and ``iteration``, a counter over the whole
 run that gives each fit iteration its own tick: frame ``i``'s observation is logged at the
 tick of its first iteration, its result one tick after its last. Scrubbing ``iteration``
@@ -37,6 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
+import numpy as np
 import rerun.blueprint as rrb
 
 __all__ = [
@@ -47,8 +51,10 @@ __all__ = [
     "ITERATION_TIMELINE",
     "RESIDUAL",
     "TIMING",
+    "PERSON_COLOURS",
     "CameraPaths",
     "PersonPaths",
+    "colour_by_T",
     "default_blueprint",
 ]
 
@@ -59,6 +65,34 @@ TIMING = "/timing_secs"
 FIT = "/fit"
 EVENTS = "/events"
 CONFIG = "/config"
+
+
+#: RGB per person (cycled).
+PERSON_COLOURS = ((255, 140, 0), (0, 160, 255), (80, 200, 80), (220, 60, 200))
+
+
+def colour_by_T(T: np.ndarray, kept: np.ndarray, *, scale_px: float = 10.0) -> np.ndarray:
+    """Diverging colours of signed field values: blue inside (T < 0), white on, red outside.
+
+    Parameters
+    ----------
+    T : ndarray of shape (N,), px
+    kept : ndarray of shape (N,), bool
+        Dropped points are grey.
+    scale_px : float, keyword-only
+        ``|T|`` at which the colour saturates.
+
+    Returns
+    -------
+    ndarray of shape (N, 3), uint8 RGB
+    """
+    t = np.clip(np.asarray(T, np.float64) / scale_px, -1.0, 1.0)[:, None]
+    white = np.array([240.0, 240.0, 240.0])
+    blue, red = np.array([30.0, 90.0, 255.0]), np.array([255.0, 40.0, 20.0])
+    rgb = np.where(t < 0, white - t * (blue - white), white + t * (red - white))
+    out = rgb.round().astype(np.uint8)
+    out[~np.asarray(kept, bool)] = (128, 128, 128)
+    return out
 
 
 @dataclass(frozen=True)
@@ -149,7 +183,9 @@ def _camera_tabs(name: str) -> rrb.Tabs:
     return rrb.Tabs(overlays, field, name=name)
 
 
-def default_blueprint(camera_names: Sequence[str], *, grid_columns: int = 2) -> rrb.Blueprint:
+def default_blueprint(camera_names: Sequence[str], *, grid_columns: int = 2,
+                      eye_in_world: Sequence[float] | None = None,
+                      look_at_in_world: Sequence[float] | None = None) -> rrb.Blueprint:
     """The layout a recording opens on.
 
     Left: the 3D view (cameras, bodies, moments) above tabs of plots (residual per camera,
@@ -161,10 +197,17 @@ def default_blueprint(camera_names: Sequence[str], *, grid_columns: int = 2) -> 
     ----------
     camera_names : sequence of str
     grid_columns : int, keyword-only
+    eye_in_world, look_at_in_world : (3,) metres, world, keyword-only, optional
+        Where the 3D view's eye starts and what it looks at (default: the viewer's choice).
     """
     names = list(camera_names)
     hidden_fields = [f"- {CameraPaths(n).field}/**" for n in names]
-    view3d = rrb.Spatial3DView(name="3D", origin="/", contents=["+ /**", *hidden_fields])
+    eye = None
+    if eye_in_world is not None and look_at_in_world is not None:
+        eye = rrb.EyeControls3D(position=list(map(float, eye_in_world)),
+                                look_target=list(map(float, look_at_in_world)), eye_up=[0.0, 0.0, 1.0])
+    view3d = rrb.Spatial3DView(name="3D", origin="/", contents=["+ /**", *hidden_fields],
+                               eye_controls=eye)
     plots = rrb.Tabs(
         rrb.TimeSeriesView(name="residual (px)", origin=RESIDUAL),
         rrb.TimeSeriesView(name="fit residual per iteration (px)", origin=f"{FIT}/residual_px"),

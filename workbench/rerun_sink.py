@@ -13,8 +13,15 @@ What is heavy is kept small: camera images are JPEG; the silhouette is a uint8 c
 at 1 / ``mask_downsample`` resolution (the file's LZ4 shrinks it to a few KB); the distance
 field is ``|T|`` at 1 / ``field_downsample`` resolution in 0.1 px steps (uint16); the body
 mesh is static per link, so a pose costs one Transform3D per link (15 x 12 floats) instead
-of the vertices; forces are drawn for every ``force_stride``-th point. Both downsampled
-images carry a static Transform3D scale, so they overlay the camera image pixel for pixel.
+of the vertices; every ``contour_stride``-th model contour point and the force of every
+``force_stride``-th of those are logged. Both downsampled images carry a static Transform3D
+scale, so they overlay the camera image pixel for pixel.
+
+Memory stays flat: the file is written as the run goes (Rerun's batcher holds at most
+:data:`BATCH_SECS` / :data:`BATCH_BYTES` of rows), the per-iteration rows of
+:data:`SEND_EVERY_FRAMES` frames are sent together, and every :data:`FLUSH_EVERY_FRAMES`
+frames the sink waits for the writer, so a fast run cannot build a backlog. What grows is
+the footer's chunk manifest, about 10 KB per frame.
 
 Open a recording with ``rerun FILE.rrd`` (or ``rerun --web-viewer FILE.rrd``).
 """
@@ -35,13 +42,13 @@ from tracker_core.body import MARKER_NAMES, Pose, Skeleton, forward_kinematics, 
 from tracker_core.errors import FieldtrackError, InputError
 from tracker_core.geometry.rig import CameraRig
 from workbench.rerun_blueprint import (
-    CONFIG, EVENTS, FIT, FRAME_TIMELINE, ITERATION_TIMELINE, RESIDUAL, TIMING,
-    CameraPaths, PersonPaths, default_blueprint,
+    CONFIG, EVENTS, FIT, FRAME_TIMELINE, ITERATION_TIMELINE, PERSON_COLOURS, RESIDUAL, TIMING,
+    CameraPaths, PersonPaths, colour_by_T, default_blueprint,
 )
 from workbench.rerun_columns import ColumnBatch
 from workbench.rerun_frames import CameraFrameLog, FrameLog, IterationLog, frame_log
 
-__all__ = ["BONES", "PERSON_COLOURS", "RerunSink", "colour_by_T"]
+__all__ = ["BONES", "RerunSink"]
 
 #: Stick-figure bones between markers (:data:`~tracker_core.body.MARKER_NAMES`).
 BONES = (("Hip", "RHip"), ("RHip", "RKnee"), ("RKnee", "RAnkle"), ("Hip", "LHip"),
@@ -50,41 +57,37 @@ BONES = (("Hip", "RHip"), ("RHip", "RKnee"), ("RKnee", "RAnkle"), ("Hip", "LHip"
          ("Neck", "LShoulder"), ("LShoulder", "LElbow"), ("LElbow", "LWrist"))
 _BONE_INDEX = np.array([[MARKER_NAMES.index(a), MARKER_NAMES.index(b)] for a, b in BONES])
 
-#: RGB per person (cycled).
-PERSON_COLOURS = ((255, 140, 0), (0, 160, 255), (80, 200, 80), (220, 60, 200))
-
-BATCH_SECS = 5.0
-BATCH_BYTES = 16 * 1024 * 1024
+BATCH_SECS = 1.0
+BATCH_BYTES = 2 * 1024 * 1024
 """Rerun's batcher gathers rows into chunks for this long or this many bytes, whichever
 comes first: fewer, larger chunks (each carries its Arrow schema) with bounded memory."""
+
+SEND_EVERY_FRAMES = 10
+"""The per-iteration rows (contours, forces, skeleton, mesh poses...) of this many frames are
+sent together, one ``send_columns`` per entity (:mod:`workbench.rerun_columns`)."""
+
+FLUSH_EVERY_FRAMES = 30
+"""Every this many frames :meth:`RerunSink.log_frame` waits until Rerun has written what was
+logged: a run that logs faster than the file is written (a fast machine, a slow disk) keeps
+at most this many frames in memory instead of a growing backlog."""
+
+RERUN_PX_OFFSET = 0.5
+"""fieldtrack's pixel (u, v) = (0, 0) is the centre of the top-left pixel (OpenCV's); Rerun
+draws that pixel over [0, 1] x [0, 1]. Converted here, at the boundary: 2D points and the
+Pinhole's principal point are logged 0.5 px further right and down."""
 
 FIELD_UNITS_PER_PX = 10.0
 """The field image stores ``|T|`` in 0.1 px steps; Rerun's ``meter`` = this, so the viewer's
 "m" reads as px."""
 
 
-def colour_by_T(T: np.ndarray, kept: np.ndarray, *, scale_px: float = 10.0) -> np.ndarray:
-    """Diverging colours of signed field values: blue inside (T < 0), white on, red outside.
-
-    Parameters
-    ----------
-    T : ndarray of shape (N,), px
-    kept : ndarray of shape (N,), bool
-        Dropped points are grey.
-    scale_px : float, keyword-only
-        ``|T|`` at which the colour saturates.
-
-    Returns
-    -------
-    ndarray of shape (N, 3), uint8 RGB
-    """
-    t = np.clip(np.asarray(T, np.float64) / scale_px, -1.0, 1.0)[:, None]
-    white = np.array([240.0, 240.0, 240.0])
-    blue, red = np.array([30.0, 90.0, 255.0]), np.array([255.0, 40.0, 20.0])
-    rgb = np.where(t < 0, white - t * (blue - white), white + t * (red - white))
-    out = rgb.round().astype(np.uint8)
-    out[~np.asarray(kept, bool)] = (128, 128, 128)
-    return out
+def _eye(rig: CameraRig) -> dict:
+    """A 3D eye above and outside the rig, looking at its middle at 1 m (metres, world)."""
+    centres = np.array([c.centre_in_world for c in rig])
+    target = np.array([*centres[:, :2].mean(axis=0), 1.0])
+    radius = max(float(np.linalg.norm(centres[:, :2] - target[:2], axis=1).max()), 1.0)
+    eye = target + np.array([1.5 * radius, -1.5 * radius, 1.2 * radius])
+    return {"eye_in_world": eye, "look_at_in_world": target}
 
 
 def _downsample(a: np.ndarray, k: int, interpolation: int) -> np.ndarray:
@@ -160,6 +163,8 @@ class RerunSink:
         self._link_names = tuple(link.name for link in skeleton.links)
         self._joint_names = [j.name for j in skeleton.joints]
         self._tick = 0
+        self._frames = 0
+        self._batch = ColumnBatch(FRAME_TIMELINE, ITERATION_TIMELINE)
         self._static_done = False
         self._closed = False
         self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
@@ -169,7 +174,9 @@ class RerunSink:
         if not self._stream.is_enabled():
             raise FieldtrackError(f"{self.path}: Rerun logging is disabled (RERUN=off in the "
                                   "environment?), expected it enabled to write a recording")
-        self._stream.save(self._tmp, default_blueprint=default_blueprint(rig.names))
+        # The footer (a chunk manifest, for random access) is kept in memory until close:
+        # about 2 KB per chunk, and ColumnBatch keeps the chunks to ~5 per frame.
+        self._stream.save(self._tmp, default_blueprint=default_blueprint(rig.names, **_eye(rig)))
         self._stream.send_recording_name(self.path.stem)
 
     # ----- life cycle ------------------------------------------------------------------------
@@ -193,6 +200,7 @@ class RerunSink:
         if not self._closed:
             self._closed = True
             self.log_static()
+            self._batch.send(self._stream)
             self._stream.flush()
             self._stream.disconnect()
             os.replace(self._tmp, self.path)
@@ -219,11 +227,18 @@ class RerunSink:
             p = CameraPaths(cam.name)
             wfc = cam.world_from_camera
             s.log(p.root, rr.Transform3D(translation=wfc[:3, 3], mat3x3=wfc[:3, :3]), static=True)
-            s.log(p.image, rr.Pinhole(image_from_camera=cam.K, width=cam.width, height=cam.height,
+            K = np.array(cam.K, np.float64)
+            K[:2, 2] += RERUN_PX_OFFSET
+            s.log(p.image, rr.Pinhole(image_from_camera=K, width=cam.width, height=cam.height,
                                       camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.4),
                   static=True)
             for path, k in ((p.silhouette, self.mask_downsample), (p.field, self.field_downsample)):
                 s.log(path, rr.Transform3D(scale=[float(k), float(k), 1.0]), static=True)
+            # Styles are static; a temporal Clear (a left-out camera) keeps them.
+            s.log(p.contour, rr.LineStrips2D.from_fields(colors=[(255, 255, 0)], radii=[1.0]),
+                  static=True)
+            s.log(p.model_contour, rr.Points2D.from_fields(radii=[1.5]), static=True)
+            s.log(p.forces, rr.Arrows2D.from_fields(colors=[(0, 255, 255)], radii=[0.5]), static=True)
         if self.config_text:
             s.log(CONFIG, rr.TextDocument(f"```toml\n{self.config_text}\n```",
                                           media_type=rr.MediaType.MARKDOWN), static=True)
@@ -281,16 +296,20 @@ class RerunSink:
         for cam in frame.cameras:
             self._log_camera(cam)
         steps = frame.steps if self.log_iterations else frame.steps[-1:]
-        batch = ColumnBatch(FRAME_TIMELINE, frame.frame, ITERATION_TIMELINE)
+        f, batch = frame.frame, self._batch
         for k, step in enumerate(steps):
-            self._add_step(batch, self._tick + k, step, with_mesh=k % self.mesh_every == 0)
+            self._add_step(batch, f, self._tick + k, step, with_mesh=k % self.mesh_every == 0)
         self._tick += len(steps)
         for i, pose in enumerate(frame.poses):
-            self._add_body(batch, self._tick, i, pose, with_mesh=True)
-        batch.send(s)  # before the result's scalars; the rows above are in tick order
+            self._add_body(batch, f, self._tick, i, pose, with_mesh=True)
         s.set_time(ITERATION_TIMELINE, sequence=self._tick)
         self._log_result(frame)
         self._tick += 1
+        self._frames += 1
+        if self._frames % SEND_EVERY_FRAMES == 0:
+            batch.send(s)
+        if self._frames % FLUSH_EVERY_FRAMES == 0:
+            s.flush()
 
     def _log_camera(self, cam: CameraFrameLog) -> None:
         s, p = self._stream, CameraPaths(cam.name)
@@ -308,8 +327,8 @@ class RerunSink:
                 s.log(path, rr.Clear(recursive=False))
             return
         if cam.contour:
-            s.log(p.contour, rr.LineStrips2D([np.vstack([c, c[:1]]) for c in cam.contour],
-                                             colors=[(255, 255, 0)], radii=[1.0]))
+            s.log(p.contour, rr.LineStrips2D([np.vstack([c, c[:1]]) + RERUN_PX_OFFSET
+                                              for c in cam.contour]))
         if cam.field is not None:
             a = _downsample(np.abs(np.asarray(cam.field, np.float32)), self.field_downsample,
                             cv2.INTER_AREA)
@@ -318,33 +337,35 @@ class RerunSink:
             s.log(p.field, rr.DepthImage(q, meter=FIELD_UNITS_PER_PX, colormap="turbo",
                                          depth_range=[0.0, top], magnification_filter="linear"))
 
-    def _add_step(self, batch: ColumnBatch, tick: int, step: IterationLog, *, with_mesh: bool) -> None:
-        batch.add(f"{FIT}/residual_px", rr.Scalars, tick, scalars=[step.residual_px])
+    def _add_step(self, batch: ColumnBatch, f: int, tick: int, step: IterationLog, *,
+                  with_mesh: bool) -> None:
+        batch.add(f"{FIT}/residual_px", rr.Scalars, f, tick, scalars=[step.residual_px])
         for cam in step.cameras:
             p = CameraPaths(cam.name)
             every = slice(None, None, self.contour_stride)
-            px, kept = cam.pixels[every], cam.kept[every]
-            batch.add(p.model_contour, rr.Points2D, tick, positions=px,
+            px, kept = cam.pixels[every] + RERUN_PX_OFFSET, cam.kept[every]
+            batch.add(p.model_contour, rr.Points2D, f, tick, positions=px,
                       colors=colour_by_T(cam.T[every], kept))
             sel = np.flatnonzero(kept)[::self.force_stride]
-            batch.add(p.forces, rr.Arrows2D, tick, origins=px[sel], vectors=cam.forces[every][sel])
+            batch.add(p.forces, rr.Arrows2D, f, tick, origins=px[sel], vectors=cam.forces[every][sel])
         for i, pose in enumerate(step.poses):
-            kin = self._add_body(batch, tick, i, pose, with_mesh=with_mesh)
+            kin = self._add_body(batch, f, tick, i, pose, with_mesh=with_mesh)
             if kin is None:
                 continue
             pp = PersonPaths(i)
             if i < len(step.moments):
                 m = np.asarray(step.moments[i], np.float64) * self.moment_scale_m
-                batch.add(pp.moments, rr.Arrows3D, tick, origins=kin.joint_positions, vectors=m)
+                batch.add(pp.moments, rr.Arrows3D, f, tick, origins=kin.joint_positions, vectors=m)
             if i < len(step.dphi):
                 dphi = np.asarray(step.dphi[i], np.float64)
                 axes, pivots = joint_axes_world(self.skeleton, self.bodies[i].dims, pose)
-                batch.add(pp.updates, rr.Arrows3D, tick, origins=pivots,
+                batch.add(pp.updates, rr.Arrows3D, f, tick, origins=pivots,
                           vectors=axes * (dphi * self.update_scale_m)[:, None])
                 self._stream.set_time(ITERATION_TIMELINE, sequence=tick)
                 self._stream.log(pp.dphi, rr.BarChart(dphi))
 
-    def _add_body(self, batch: ColumnBatch, tick: int, i: int, pose: Pose, *, with_mesh: bool):
+    def _add_body(self, batch: ColumnBatch, f: int, tick: int, i: int, pose: Pose, *,
+                  with_mesh: bool):
         """Skeleton, markers and (optionally) the mesh pose of person ``i``; its Kinematics."""
         if i >= len(self.bodies):
             return None
@@ -352,12 +373,12 @@ class RerunSink:
         kin = forward_kinematics(self.skeleton, self.bodies[i].dims, pose)
         if not np.isfinite(kin.world_from_link).all():
             return None
-        batch.add(pp.skeleton, rr.LineStrips3D, tick, strips=kin.markers[_BONE_INDEX])
-        batch.add(pp.joints, rr.Points3D, tick, positions=kin.markers)
+        batch.add(pp.skeleton, rr.LineStrips3D, f, tick, strips=kin.markers[_BONE_INDEX])
+        batch.add(pp.joints, rr.Points3D, f, tick, positions=kin.markers)
         if with_mesh:
             for link, name in enumerate(self._link_names):
                 wfl = kin.world_from_link[link]
-                batch.add(pp.link(name), rr.Transform3D, tick, translation=wfl[None, :3, 3],
+                batch.add(pp.link(name), rr.Transform3D, f, tick, translation=wfl[None, :3, 3],
                           mat3x3=wfl[None, :3, :3])
         return kin
 

@@ -34,7 +34,8 @@ over the ~16 components per person for the mask.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Sequence
 
 import cv2
@@ -68,6 +69,10 @@ class MeshTopology:
         Vertex indices grouped by closed (convex) component.
     component_bounds : ndarray of shape (K + 1,), intp
         Component ``k`` is ``vertex_order[component_bounds[k]:component_bounds[k + 1]]``.
+    face_link_runs : tuple of (link, start, stop), derived
+        When the faces are stored link by link (as :mod:`tracker_core.body.mesh` builds
+        them), the slice of faces of each link, so the normals turn with one small matrix
+        product per link instead of a gathered (F, 3, 3) stack; empty otherwise.
     """
 
     mesh: BodyMesh
@@ -75,6 +80,16 @@ class MeshTopology:
     edge_opposite: np.ndarray
     vertex_order: np.ndarray
     component_bounds: np.ndarray
+    face_link_runs: tuple = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        fl = np.asarray(self.mesh.face_link)
+        runs: tuple = ()
+        if fl.size and (np.diff(fl) >= 0).all():
+            starts = np.flatnonzero(np.r_[True, fl[1:] != fl[:-1]])
+            stops = np.r_[starts[1:], fl.size]
+            runs = tuple((int(fl[a]), int(a), int(b)) for a, b in zip(starts, stops))
+        object.__setattr__(self, "face_link_runs", runs)
 
     @classmethod
     def from_mesh(cls, mesh: BodyMesh) -> MeshTopology:
@@ -97,8 +112,14 @@ class MeshTopology:
         """The mesh at the pose of ``kin``: world vertices and face normals."""
         mesh = self.mesh
         vertices = mesh.vertices(kin)
-        rot = kin.world_from_link[mesh.face_link, :3, :3]
-        normals = np.einsum("fij,fj->fi", rot, self.face_normals_in_link)
+        n_link = self.face_normals_in_link
+        if self.face_link_runs:
+            normals = np.empty_like(n_link)
+            for link, a, b in self.face_link_runs:  # ~14 links, not faces
+                np.matmul(n_link[a:b], kin.world_from_link[link, :3, :3].T, out=normals[a:b])
+        else:
+            rot = kin.world_from_link[mesh.face_link, :3, :3]
+            normals = np.einsum("fij,fj->fi", rot, n_link)
         return PosedMesh(self, vertices, normals)
 
 
@@ -116,6 +137,16 @@ class PosedMesh:
     topology: MeshTopology
     vertices_in_world: np.ndarray
     face_normals_in_world: np.ndarray
+
+    @cached_property
+    def face_offsets(self) -> np.ndarray:
+        """(F,) ``n_f . x0_f`` (normal dotted with the face's first vertex), metres.
+
+        Computed once per pose, so each camera's front-facing test is one matrix-vector
+        product: ``n . (x0 - C) = n . x0 - n . C``.
+        """
+        faces = self.topology.mesh.faces
+        return np.einsum("ij,ij->i", self.face_normals_in_world, self.vertices_in_world[faces[:, 0]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -184,7 +215,7 @@ def _person_contour(camera: Camera, centre: np.ndarray, body: PosedMesh, spacing
     verts = body.vertices_in_world
     uv, depth = camera.project_with_depth(verts)
     faces = mesh.faces
-    facing = np.einsum("ij,ij->i", body.face_normals_in_world, verts[faces[:, 0]] - centre)
+    facing = body.face_offsets - body.face_normals_in_world @ centre
     front = facing < 0.0
     ef = mesh.edge_faces
     f0_front = front[ef[:, 0]]

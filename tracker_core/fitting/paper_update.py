@@ -188,8 +188,12 @@ def apply_increment(skeleton: Skeleton, pose: Pose, dq: np.ndarray) -> Pose:
     if dq.shape != (N_ROOT + skeleton.n_dofs,):
         raise InputError("apply_increment", "dq", f"shape {dq.shape}",
                          f"({N_ROOT + skeleton.n_dofs},)")
-    rot = matrix_from_rotvec(dq[3:6]) @ matrix_from_rotvec(pose.root_rotvec)
     angles = np.clip(pose.angles + dq[N_ROOT:], skeleton.lower, skeleton.upper)
+    if not dq[3:6].any():
+        # No root rotation (the paper does not estimate it): keep the rotation vector as it
+        # is instead of a matrix round trip (exactly the same rotation, and most of the cost).
+        return Pose(pose.root_position + dq[:3], np.array(pose.root_rotvec, dtype=np.float64), angles)
+    rot = matrix_from_rotvec(dq[3:6]) @ matrix_from_rotvec(pose.root_rotvec)
     return Pose(pose.root_position + dq[:3], rotvec_from_matrix(rot), angles)
 
 

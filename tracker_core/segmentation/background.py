@@ -153,17 +153,35 @@ def colour_foreground(image_f: np.ndarray, plate_f: np.ndarray, plate_norm2: np.
     mask : ndarray of shape (H, W) and dtype bool
         True where the pixel differs from the plate by more than a shadow would.
     """
-    dot = np.einsum("ijk,ijk->ij", image_f, plate_f)
-    alpha = dot / np.maximum(plate_norm2, 1e-6)
-    image_norm2 = np.einsum("ijk,ijk->ij", image_f, image_f)
-    # |I - alpha B|^2 = |I|^2 - alpha^2 |B|^2 (I splits into orthogonal parts).
-    cd2 = np.maximum(image_norm2 - alpha * dot, 0.0)
+    plate_norm2 = np.asarray(plate_norm2, dtype=np.float32)
+    return _colour_foreground(image_f, plate_f, 1.0 / np.maximum(plate_norm2, np.float32(1e-6)),
+                              np.sqrt(plate_norm2), config)
+
+
+_SUM3 = np.ones((1, 3), np.float32)
+
+
+def _channel_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per-pixel dot product of two (H, W, 3) float32 images, (H, W) float32 (OpenCV, no temporaries in numpy)."""
+    return cv2.transform(cv2.multiply(np.ascontiguousarray(a, np.float32),
+                                      np.ascontiguousarray(b, np.float32)), _SUM3)
+
+
+def _colour_foreground(image_f: np.ndarray, plate_f: np.ndarray, plate_inv_norm2: np.ndarray,
+                       plate_norm: np.ndarray, config: SegmentationConfig) -> np.ndarray:
+    """:func:`colour_foreground` with the plate's ``1 / |B|^2`` and ``|B|`` precomputed."""
+    dot = _channel_dot(image_f, plate_f)
+    image_norm2 = _channel_dot(image_f, image_f)
+    alpha = dot * plate_inv_norm2
+    # |I - alpha B|^2 = |I|^2 - alpha^2 |B|^2 (I splits into orthogonal parts); compared, not
+    # rooted, so no clamp at 0 is needed.
+    cd2 = image_norm2 - alpha * dot
     floor2 = np.float32(config.noise_floor) ** 2
     colour = cd2 > np.maximum(np.float32(config.chroma_threshold) ** 2 * image_norm2, floor2)
-    plate_norm = np.sqrt(plate_norm2)
-    darker = (alpha < config.shadow_min_ratio) & ((1.0 - alpha) * plate_norm > config.noise_floor)
-    brighter = (alpha > config.highlight_max_ratio) & ((alpha - 1.0) * plate_norm > config.noise_floor)
-    return colour | darker | brighter
+    off = (alpha - 1.0) * plate_norm  # brightness change along the plate colour, 8-bit units
+    colour |= (alpha < config.shadow_min_ratio) & (off < -config.noise_floor)
+    colour |= (alpha > config.highlight_max_ratio) & (off > config.noise_floor)
+    return colour
 
 
 def _ellipse(diameter_px: int) -> np.ndarray:
@@ -187,12 +205,37 @@ def clean_mask(raw: np.ndarray, config: SegmentationConfig) -> np.ndarray:
         The kept components (possibly none: an all-False mask is a valid answer).
     """
     raw = check_mask(raw, source="clean_mask", field="raw")
+    out = np.zeros(raw.shape, dtype=bool)
+    box = _foreground_box(raw, config.open_px + config.close_px + 2)
+    if box is None:
+        return out
+    # Work inside the foreground's bounding box grown by more than the kernels reach: outside
+    # it everything is background in the whole-image result too, and a background region
+    # touching the box's edge joins the outer background (not an enclosed hole), so the
+    # result is the whole-image one.
+    y0, y1, x0, x1 = box
+    out[y0:y1, x0:x1] = _clean_box(raw[y0:y1, x0:x1], raw.size, config)
+    return out
+
+
+def _foreground_box(mask: np.ndarray, margin: int) -> tuple[int, int, int, int] | None:
+    """(y0, y1, x0, x1) of the True pixels grown by ``margin``, clipped; None if none."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(mask[rows[0]:rows[-1] + 1].any(axis=0))
+    h, w = mask.shape
+    return (max(0, int(rows[0]) - margin), min(h, int(rows[-1]) + 1 + margin),
+            max(0, int(cols[0]) - margin), min(w, int(cols[-1]) + 1 + margin))
+
+
+def _clean_box(raw: np.ndarray, area: int, config: SegmentationConfig) -> np.ndarray:
+    """:func:`clean_mask` of a crop; ``area`` is the whole image's, px."""
     m = raw.astype(np.uint8)
     if config.open_px > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _ellipse(config.open_px))
     if config.close_px > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _ellipse(config.close_px))
-    area = m.shape[0] * m.shape[1]
     if config.max_hole_area_fraction > 0 and m.any():
         n, labels, stats, _ = cv2.connectedComponentsWithStats(1 - m, connectivity=4)
         h, w = m.shape
@@ -233,7 +276,9 @@ class PlateSegmenter:
         self.config = config
         self.shape = plate.shape
         self._plate_f = _as_float(plate, config.median_px)
-        self._plate_norm2 = np.einsum("ijk,ijk->ij", self._plate_f, self._plate_f)
+        self._plate_norm2 = _channel_dot(self._plate_f, self._plate_f)
+        self._plate_inv_norm2 = 1.0 / np.maximum(self._plate_norm2, np.float32(1e-6))
+        self._plate_norm = np.sqrt(self._plate_norm2)
 
     def raw(self, image: np.ndarray) -> np.ndarray:
         """Per-pixel foreground before clean-up, (H, W) bool."""
@@ -241,8 +286,8 @@ class PlateSegmenter:
         if image.shape != self.shape:
             raise InputError("PlateSegmenter", "image", f"shape {image.shape}",
                              f"the plate's shape {self.shape}")
-        return colour_foreground(_as_float(image, self.config.median_px), self._plate_f,
-                                 self._plate_norm2, self.config)
+        return _colour_foreground(_as_float(image, self.config.median_px), self._plate_f,
+                                  self._plate_inv_norm2, self._plate_norm, self.config)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         """Silhouette of ``image``, (H, W) bool; all False when nobody is in view."""

@@ -103,8 +103,8 @@ class Engine:
                     base = Observer.for_recording(self.recording, config)
                     with self._lock:
                         self._observers[base_key] = base
-        observer = Observer(self.recording.rig, config, base.segmenters,
-                            static_masks=base.static_masks, background_kinds=base.background_kinds)
+        observer = Observer(self.recording.rig, config, base.segmenters, clutter=base.clutter,
+                            background_kinds=base.background_kinds)
         with self._lock:
             self._observers[observation_key(config)] = observer
         return observer
@@ -209,9 +209,11 @@ class Engine:
             yield from self._track_from(self._state(start, dims), range(start.frame, stop), config,
                                         should_stop)
             return
-        runner = RecordingTracker(self.recording, config, start=start.frame, stop=stop,
+        # The runner's observer samples frames over its range for plate-less cameras and the
+        # clutter mask, so it always gets the rest of the recording, even for one frame.
+        runner = RecordingTracker(self.recording, config, start=start.frame, stop=n,
                                   n_persons=n_persons, skeleton=self.skeleton)
-        if start.frame == 0 and stop == n:
+        if start.frame == 0:
             self.adopt_observer(runner.observer, config)
         found = tuple(b.dims for b in runner.bodies)
         with self._lock:
@@ -221,7 +223,7 @@ class Engine:
             on_dims(found)
         for result in runner:
             yield result
-            if should_stop():
+            if result.frame >= stop - 1 or should_stop():
                 return
 
     def fit(self, start: StartPoint, config: TrackerConfig,

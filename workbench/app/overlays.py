@@ -105,20 +105,25 @@ def resize_field(values: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return cv2.resize(v, tuple(int(s) for s in size), interpolation=cv2.INTER_LINEAR)
 
 
-def _diverging_lut() -> np.ndarray:
-    t = np.linspace(-1.0, 1.0, 256)[:, None]
+def _field_lut(clip_px: float, iso_px: float, px_per_value: float) -> np.ndarray:
+    """(256, 1, 3) uint8 colours of the 256 bins of ``T`` over ``[-clip_px, clip_px]``."""
+    t = np.linspace(-1.0, 1.0, 256)
     white = np.array([250.0, 250.0, 250.0])
-    inside = np.array([40.0, 80.0, 200.0])   # T < 0: blue
-    outside = np.array([200.0, 50.0, 30.0])  # T > 0: red
-    a = np.abs(t) ** 0.7
-    lut = np.where(t < 0, (1 - a) * white + a * inside, (1 - a) * white + a * outside)
-    return np.clip(lut, 0, 255).astype(np.uint8)
+    inside = np.array([45.0, 95.0, 215.0])    # T < 0: blue
+    outside = np.array([225.0, 110.0, 80.0])  # T > 0: red
+    a = np.abs(t)[:, None]
+    lut = np.where(t[:, None] < 0, (1 - a) * white + a * inside, (1 - a) * white + a * outside)
+    if iso_px > 0:
+        value = np.abs(t) * clip_px                       # |T| at the bin centre, px
+        bin_px = 2.0 * clip_px / 255.0
+        width = max(bin_px, 0.5 / max(px_per_value, 1e-6))
+        near = np.minimum(np.mod(value, iso_px), iso_px - np.mod(value, iso_px)) < width / 2
+        near &= (value > bin_px) & (value < clip_px - bin_px)
+        lut[near] *= 0.7
+    return np.clip(lut, 0, 255).astype(np.uint8).reshape(256, 1, 3)
 
 
-_LUT = _diverging_lut()
-
-
-def colourise_field(T: np.ndarray, *, clip_px: float = 40.0, iso_px: float = 5.0,
+def colourise_field(T: np.ndarray, *, clip_px: float = 30.0, iso_px: float = 5.0,
                     px_per_value: float = 1.0) -> np.ndarray:
     """A distance field as a diverging heat map.
 
@@ -129,7 +134,7 @@ def colourise_field(T: np.ndarray, *, clip_px: float = 40.0, iso_px: float = 5.0
     clip_px : float, keyword-only
         ``|T|`` at which the colour saturates (blue inside, red outside, white on the contour).
     iso_px : float, keyword-only
-        Spacing of the darker iso-distance lines, px (0: none).
+        Spacing of the darker iso-distance lines inside ``clip_px``, px (0: none).
     px_per_value : float, keyword-only
         Display pixels per unit of ``T`` (the display scale when ``T`` was resampled), so the
         iso lines stay about one display pixel wide.
@@ -137,19 +142,19 @@ def colourise_field(T: np.ndarray, *, clip_px: float = 40.0, iso_px: float = 5.0
     Returns
     -------
     ndarray of shape (H, W, 3), uint8 RGB
+
+    ``T`` is quantised to 256 bins over ``[-clip_px, clip_px]`` (``2 clip_px / 255`` px
+    each) and coloured by one table look-up.
     """
     t = np.asarray(T, dtype=np.float32)
     if t.ndim != 2:
         raise InputError("colourise_field", "T", f"shape {t.shape}", "(H, W)")
     if not clip_px > 0:
         raise InputError("colourise_field", "clip_px", f"{clip_px!r}", "> 0 px")
-    idx = np.clip((t / np.float32(clip_px) + 1.0) * 127.5, 0, 255).astype(np.uint8)
-    rgb = _LUT[idx]
-    if iso_px > 0:
-        width = max(0.5, 0.5 / max(px_per_value, 1e-6))
-        iso = np.mod(np.abs(t), np.float32(iso_px)) < width
-        rgb[iso] = (rgb[iso] * 0.7).astype(np.uint8)
-    return rgb
+    k = np.float32(127.5 / clip_px)
+    idx = np.clip(t * k + np.float32(127.5), 0, 255).astype(np.uint8)
+    grey3 = cv2.merge([idx, idx, idx])
+    return cv2.LUT(grey3, _field_lut(float(clip_px), float(iso_px), float(px_per_value)))
 
 
 def silhouette_view(image: np.ndarray, mask: np.ndarray) -> np.ndarray:

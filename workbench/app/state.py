@@ -412,17 +412,25 @@ class WorkbenchState:
             self.mark("frame", "pose", "status")
 
     def start_point(self, frame: int) -> StartPoint:
-        """How tracking from ``frame`` starts (see :class:`StartPoint`)."""
-        own = self.poses_at(frame)
-        if own is not None:
-            prev = self.results.get(frame - 1)
-            return StartPoint(frame, own, prev.poses if prev is not None else None, True,
-                              self._history(frame))
+        """How tracking from ``frame`` starts (see :class:`StartPoint`).
+
+        A hand-edited frame starts from its edit. Otherwise, when the frame before is
+        tracked, the frame is predicted from it (and the one before that: the constant
+        velocity carries on, as in an uninterrupted track). Otherwise a tracked frame starts
+        from its own result, and an untracked one is initialised.
+        """
+        edit = self.edits.get(frame)
         prev = self.results.get(frame - 1)
+        if edit is not None:
+            return StartPoint(frame, edit, prev.poses if prev is not None else None, True,
+                              self._history(frame))
         if prev is not None:
             before = self.results.get(frame - 2)
             return StartPoint(frame, prev.poses, before.poses if before is not None else None,
                               False, self._history(frame))
+        own = self.results.get(frame)
+        if own is not None:
+            return StartPoint(frame, own.poses, None, True)
         return StartPoint(frame, None, None, False)
 
     def _history(self, frame: int, window: int | None = None) -> tuple[float, ...]:

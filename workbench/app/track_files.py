@@ -36,12 +36,17 @@ class LoadedTrack:
     dims : tuple of BodyDimensions, one per person
     results : tuple of FrameResult, frame order
     config : TrackerConfig or None
-        ``tracker.toml`` when present.
+        ``tracker.toml`` when present and readable.
+    config_problem : str
+        Why ``tracker.toml`` could not be used (e.g. written by another version with keys
+        this one does not know); empty when it was, or when there is none. The track itself
+        is still loaded.
     """
 
     dims: tuple[BodyDimensions, ...]
     results: tuple[FrameResult, ...]
     config: TrackerConfig | None
+    config_problem: str = ""
 
 
 def has_track(folder: str | Path) -> bool:
@@ -116,8 +121,13 @@ def load_track(folder: str | Path, skeleton: Skeleton) -> LoadedTrack:
     n = len(results[0].poses)
     if len(dims) != n:
         raise InputError(path, "dimensions", f"{len(dims)} entries", f"{n} (one per person)")
-    config = load_tracker_config(folder / "tracker.toml") if (folder / "tracker.toml").is_file() else None
-    return LoadedTrack(dims, tuple(sorted(results, key=lambda r: r.frame)), config)
+    config, problem = None, ""
+    if (folder / "tracker.toml").is_file():
+        try:
+            config = load_tracker_config(folder / "tracker.toml")
+        except InputError as exc:
+            problem = str(exc)
+    return LoadedTrack(dims, tuple(sorted(results, key=lambda r: r.frame)), config, problem)
 
 
 def save_track(folder: str | Path, *, skeleton: Skeleton, dims: Sequence[BodyDimensions],

@@ -1,0 +1,173 @@
+"""Observation: stages per camera, left-out cameras, static clutter learnt and handled."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tracker_core.errors import InputError
+from tracker_core.geometry import Camera, CameraRig
+from tracker_core.recording import load_recording
+from tracker_core.segmentation import PlateSegmenter
+from tracker_core.tracking import (
+    STAGES,
+    ClutterConfig,
+    Observer,
+    TrackerConfig,
+    clutter_zone,
+    learn_static_clutter,
+    person_region,
+)
+from tracker_core.tracking.observe import sample_indices
+
+H, W = 60, 80
+ROOM = (60, 140, 90)      # the empty room's colour
+CHAIR = (150, 90, 40)     # clutter the plate lacks
+PERSON = (200, 40, 40)
+
+
+def frame(person_x: int | None, *, chair: bool = True, rng=None) -> np.ndarray:
+    """The room, a chair at columns 60-70 and a person (a 10 px wide bar) at ``person_x``."""
+    img = np.empty((H, W, 3), np.uint8)
+    img[:] = ROOM
+    if chair:
+        img[30:55, 60:70] = CHAIR
+    if person_x is not None:
+        img[10:55, person_x:person_x + 10] = PERSON
+    if rng is not None:
+        img = np.clip(img + rng.normal(0, 2.0, img.shape), 0, 255).astype(np.uint8)
+    return img
+
+
+def test_static_clutter_is_what_is_always_foreground_and_never_changes():
+    rng = np.random.default_rng(0)
+    plate = frame(None, chair=False)
+    images = [frame(5 + 4 * k, rng=rng) for k in range(10)]   # the person walks right
+    seg = PlateSegmenter(plate)
+    learnt = learn_static_clutter([seg(im) for im in images], images, plate, ClutterConfig())
+    chair = np.zeros((H, W), bool)
+    chair[30:55, 60:70] = True
+    inner = chair.copy()
+    inner[:2], inner[-2:] = False, False
+    assert learnt.mask[32:53, 62:68].all()                    # the chair's inside
+    assert not learnt.mask[:, :50].any()                      # where the person walked
+    np.testing.assert_allclose(learnt.appearance[40, 65], CHAIR, atol=4)
+    np.testing.assert_array_equal(learnt.appearance[5, 5], plate[5, 5])
+
+
+def test_person_region_of_a_moving_and_of_a_still_person():
+    sil = np.zeros((H, W), bool)
+    sil[10:55, 20:30] = True            # the person
+    sil[30:55, 60:70] = True            # a chair, apart from the person
+    static = np.zeros((H, W), bool)
+    static[30:55, 60:70] = True
+    moving_region = person_region(sil, static)
+    assert moving_region[10:55, 20:30].all() and not moving_region[:, 55:].any()
+    # A still person: most of them static too; only whole components touched by motion stay.
+    static_still = static.copy()
+    static_still[12:53, 22:28] = True
+    still = person_region(sil, static_still)
+    assert still[10:55, 20:30].all() and not still[:, 55:].any()
+
+
+def test_clutter_zone_keeps_a_margin_round_the_person():
+    static = np.ones((H, W), bool)
+    keep = np.zeros((H, W), bool)
+    keep[20:30, 20:30] = True
+    zone = clutter_zone(static, keep, 3)
+    assert not zone[20:30, 20:30].any()
+    assert not zone[25, 32] and zone[25, 34]      # 2 px away: kept; 4 px away: clutter
+    assert zone[0, 0]
+
+
+def small_rig() -> CameraRig:
+    cams = [Camera.look_at(f"cam0{k + 1}", W, H, centre_in_world=(3.0 * np.cos(a), 3.0 * np.sin(a), 1.5),
+                           target_in_world=(0.0, 0.0, 1.0), focal_px=60.0)
+            for k, a in enumerate((0.0, 1.5))]
+    return CameraRig(tuple(cams))
+
+
+def test_observer_leaves_out_an_empty_camera_and_times_every_stage():
+    rig = small_rig()
+    plate = frame(None, chair=False)
+    config = TrackerConfig()
+    observer = Observer(rig, config, {n: PlateSegmenter(plate) for n in rig.names})
+    obs = observer.observe(7, [frame(20, chair=False), plate])
+    assert obs.frame == 7 and [v.name for v in obs.views] == ["cam01", "cam02"]
+    used, empty = obs.views
+    assert used.used and used.field is not None and used.silhouette[30, 25]
+    assert not empty.used and empty.field is None and "empty silhouette" in empty.reason
+    assert obs.cameras_used == ("cam01",)
+    assert [o.camera.name for o in obs.observations()] == ["cam01"]
+    assert set(obs.seconds) == set(STAGES)
+    with pytest.raises(InputError, match="left out"):
+        empty.to_observation()
+    with pytest.raises(InputError, match="one per rig camera"):
+        observer.observe(0, [plate])
+
+
+def test_observer_turns_clutter_into_background_but_keeps_a_person_in_front_of_it():
+    rig = small_rig()
+    rng = np.random.default_rng(1)
+    plate = frame(None, chair=False)
+    images = [frame(5 + 4 * k, rng=rng) for k in range(10)]
+    seg = PlateSegmenter(plate)
+    learnt = learn_static_clutter([seg(im) for im in images], images, plate, ClutterConfig())
+    config = TrackerConfig()
+    observer = Observer(rig, config, {n: PlateSegmenter(plate) for n in rig.names},
+                        clutter={"cam01": learnt})
+    # The person away from the chair: the chair is dropped, the person stays.
+    view = observer.observe(0, [frame(10), frame(10)]).views[0]
+    assert view.raw_silhouette[40, 65] and not view.silhouette[40, 65]
+    assert view.silhouette[30, 15]
+    # The person in front of the chair differs from both plate and chair: still foreground,
+    # even where the model (keep mask) is not, beyond the margin.
+    keep = np.zeros((H, W), bool)
+    keep[10:55, 20:30] = True
+    view = observer.observe(1, [frame(58), frame(58)], keep_masks={"cam01": keep}).views[0]
+    assert view.silhouette[20, 62]
+    # cam02 has no clutter model: its silhouette is the plain plate subtraction.
+    view2 = observer.observe(2, [frame(10), frame(10)]).views[1]
+    assert view2.silhouette[40, 65] and view2.raw_silhouette is view2.silhouette
+
+
+def test_observer_for_recording_and_unknown_cameras(tiny_recording):
+    rec = load_recording(tiny_recording)
+    observer = Observer.for_recording(rec, TrackerConfig())
+    assert observer.camera_names == rec.rig.names
+    assert observer.background_kinds == {n: "plate" for n in rec.rig.names}
+    from dataclasses import replace
+
+    config = TrackerConfig()
+    only = Observer.for_recording(rec, replace(config, observe=replace(config.observe, cameras=("cam02",))))
+    assert only.camera_names == ("cam02",)
+    obs = only.observe(0, rec.frames.frame(0))
+    assert [v.name for v in obs.views] == ["cam02"]
+    with pytest.raises(InputError, match="unknown cameras"):
+        Observer.for_recording(rec, replace(config, observe=replace(config.observe, cameras=("cam09",))))
+
+
+def test_plateless_cameras_use_the_median_of_the_sequence(walk_2cam):
+    from dataclasses import replace
+
+    rec = load_recording(walk_2cam)
+    config = TrackerConfig()
+    config = replace(config, observe=replace(config.observe, background="adaptive"))
+    observer = Observer.for_recording(rec, config)
+    assert set(observer.background_kinds.values()) == {"sequence_median"}
+    with_plate = Observer.for_recording(rec, TrackerConfig())
+    side_on = [observer.observe(f, rec.frames.frame(f)).views[1].silhouette for f in (10, 15, 20)]
+    truth = [with_plate.observe(f, rec.frames.frame(f)).views[1].silhouette for f in (10, 15, 20)]
+    # cam02 sees the walker cross its view: every pixel shows the room in most of the
+    # second's frames, so the median is the room and the silhouettes agree with the true
+    # plate's. (cam01 sees them walk along its axis, the same pixels covered all second:
+    # there the median keeps the person and the silhouette loses most of them.)
+    for a, b in zip(side_on, truth):
+        assert (a & b).sum() / (a | b).sum() > 0.8
+
+
+def test_sample_indices():
+    np.testing.assert_array_equal(sample_indices(0, 10, 4), [0, 3, 6, 9])
+    np.testing.assert_array_equal(sample_indices(0, 3, 10), [0, 1, 2])
+    with pytest.raises(InputError):
+        sample_indices(5, 5, 3)

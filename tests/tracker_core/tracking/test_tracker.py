@@ -1,0 +1,172 @@
+"""The frame loop: prediction, divergence, dropped cameras, and the pure/stateful agreement."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tracker_core.body import DEFAULT_SKELETON as SK
+from tracker_core.body import Pose, forward_kinematics, load_dimensions
+from tracker_core.geometry.rotation import matrix_about_axis, matrix_from_rotvec, rotvec_from_matrix
+from tracker_core.recording import load_recording
+from tracker_core.synth.writer import load_ground_truth_poses
+from tracker_core.tracking import (
+    DivergenceConfig,
+    Observer,
+    PredictionConfig,
+    Tracker,
+    TrackerConfig,
+    body_model,
+    divergence_reason,
+    initial_state,
+    predict_pose,
+    track_step,
+)
+
+# ----- prediction (pure, known values) ------------------------------------------------------
+
+
+def yaw_pose(x: float, yaw: float, knee: float) -> Pose:
+    return Pose.rest(SK, root_position=(x, 0.0, 0.9), root_rotvec=(0.0, 0.0, yaw)).with_angles(
+        SK, r_knee_flexion=knee)
+
+
+def test_constant_velocity_repeats_the_last_change():
+    prev, cur = yaw_pose(0.0, 0.1, 0.2), yaw_pose(0.04, 0.3, 0.5)
+    pred = predict_pose(prev, cur, SK)
+    np.testing.assert_allclose(pred.root_position, [0.08, 0.0, 0.9], atol=1e-12)
+    np.testing.assert_allclose(pred.root_rotvec, [0.0, 0.0, 0.5], atol=1e-12)
+    assert pred.angle(SK, "r_knee_flexion") == pytest.approx(0.8)
+    assert pred.angle(SK, "l_knee_flexion") == 0.0
+
+
+def test_turn_is_composed_in_the_world_frame_not_added_as_rotation_vectors():
+    # A person pitched forward who turns about the vertical: the predicted turn is the same
+    # world rotation again, which differs from adding the rotation vectors.
+    base = matrix_about_axis(np.array([0.0, 1.0, 0.0]), 0.4)
+    turn = matrix_about_axis(np.array([0.0, 0.0, 1.0]), 0.3)
+    prev = Pose(np.zeros(3), rotvec_from_matrix(base), np.zeros(SK.n_dofs))
+    cur = Pose(np.zeros(3), rotvec_from_matrix(turn @ base), np.zeros(SK.n_dofs))
+    pred = predict_pose(prev, cur, SK)
+    np.testing.assert_allclose(matrix_from_rotvec(pred.root_rotvec), turn @ turn @ base, atol=1e-12)
+
+
+def test_prediction_clips_angles_and_damps():
+    upper = SK.upper[SK.dof_index("r_knee_flexion")]
+    prev, cur = yaw_pose(0.0, 0.0, upper - 0.5), yaw_pose(0.1, 0.0, upper - 0.1)
+    pred = predict_pose(prev, cur, SK)
+    assert pred.angle(SK, "r_knee_flexion") == pytest.approx(upper)
+    half = predict_pose(prev, cur, SK, PredictionConfig(damping=0.5))
+    assert half.root_position[0] == pytest.approx(0.15)
+    assert predict_pose(prev, cur, SK, PredictionConfig(method="none")) is cur
+    assert predict_pose(None, cur, SK) is cur
+
+
+# ----- divergence (pure) ----------------------------------------------------------------
+
+
+def test_divergence_reasons():
+    cfg = DivergenceConfig(residual_jump_factor=3.0, min_residual_px=4.0, min_history_frames=3)
+    calm = (2.0, 2.2, 1.8, 2.1)
+    assert divergence_reason(2.5, [0.02], calm, cfg) == ""
+    assert "residual jump" in divergence_reason(7.0, [0.02], calm, cfg)
+    # A jump needs history, and must exceed the absolute floor too.
+    assert divergence_reason(7.0, [0.02], calm[:2], cfg) == ""
+    assert divergence_reason(3.5, [0.02], (1.0, 1.0, 1.0), cfg) == ""
+    assert "below the floor" in divergence_reason(2.0, [0.0, -0.2], calm, cfg)
+    assert "person 2" in divergence_reason(2.0, [0.0, -0.2], calm, cfg)
+    assert "not finite" in divergence_reason(math.nan, [0.0], calm, cfg)
+    assert divergence_reason(2.0, [-0.2], calm, replace(cfg, enabled=False)) == ""
+
+
+# ----- the loop on a rendered recording ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def scene(tiny_recording):
+    rec = load_recording(tiny_recording)
+    config = TrackerConfig()
+    observer = Observer.for_recording(rec, config)
+    truth = load_ground_truth_poses(rec.ground_truth_poses)
+    body = body_model(SK, load_dimensions(tiny_recording / "ground_truth" / "dimensions.toml"))
+    return rec, config, observer, truth, body
+
+
+def test_track_step_and_tracker_agree(scene):
+    rec, config, observer, truth, body = scene
+    observations = [observer.observe(i, rec.frames.frame(i)) for i in range(5)]
+    start = initial_state(SK, (body,), truth[0], fps=rec.fps)
+    state, pure = start, []
+    for obs in observations:
+        state, result = track_step(state, obs, config)
+        pure.append(result)
+    tracker = Tracker(start, config)
+    stateful = [tracker.step(obs) for obs in observations]
+    assert len(tracker.results) == 5
+    for a, b in zip(pure, stateful):
+        assert a.frame == b.frame and a.iterations == b.iterations
+        np.testing.assert_array_equal(a.poses[0].root_position, b.poses[0].root_position)
+        np.testing.assert_array_equal(a.poses[0].angles, b.poses[0].angles)
+        assert a.residual_px == b.residual_px
+    assert tracker.state.frame == 4 and tracker.state.previous is not None
+    # Pure: the first state was not changed by stepping.
+    assert start.frame == -1 and start.previous is None
+
+
+def test_a_camera_that_sees_nobody_is_left_out_of_that_frame_only(scene):
+    rec, config, observer, truth, body = scene
+    state = initial_state(SK, (body,), truth[0], fps=rec.fps)
+    names = rec.rig.names
+    for i in range(4):
+        images = list(rec.frames.frame(i))
+        if i == 2:
+            images[1] = rec.background(names[1])  # the empty room: nobody in cam02
+        obs = observer.observe(i, images)
+        state, result = track_step(state, obs, config)
+        if i == 2:
+            assert [v.used for v in obs.views] == [True, False]
+            assert "empty silhouette" in obs.views[1].reason
+            assert result.cameras_used == (names[0],)
+            assert set(result.residual_per_camera) == {names[0]}
+        else:
+            assert result.cameras_used == names
+        assert np.isfinite(result.residual_px)
+        assert result.poses[0].root_position[2] > 0.5  # still a standing person
+
+
+def test_a_frame_nobody_sees_coasts_on_the_prediction(scene):
+    rec, config, observer, truth, body = scene
+    state = initial_state(SK, (body,), truth[0], fps=rec.fps)
+    state, _ = track_step(state, observer.observe(0, rec.frames.frame(0)), config)
+    state, _ = track_step(state, observer.observe(1, rec.frames.frame(1)), config)
+    plates = [rec.background(n) for n in rec.rig.names]
+    before = state
+    state, result = track_step(state, observer.observe(2, plates), config)
+    assert result.cameras_used == () and math.isnan(result.residual_px)
+    assert "no camera" in result.event and not result.reinitialised
+    expected = predict_pose(before.previous[0], before.poses[0], SK, config.prediction)
+    np.testing.assert_allclose(result.poses[0].root_position, expected.root_position)
+    state, result = track_step(state, observer.observe(3, rec.frames.frame(3)), config)
+    assert result.cameras_used == rec.rig.names and np.isfinite(result.residual_px)
+
+
+def test_an_injected_bad_pose_is_detected_and_reinitialised(scene):
+    rec, config, observer, truth, body = scene
+    # One fit iteration cannot repair a person sunk 0.8 m into the floor.
+    config = replace(config, fit=replace(config.fit, max_iterations=1))
+    good = truth[3][0]
+    sunk = good.with_root(position=good.root_position - (0.0, 0.0, 0.8))
+    state = initial_state(SK, (body,), (sunk,), frame=2, fps=rec.fps)
+    state, result = track_step(state, observer.observe(3, rec.frames.frame(3)), config)
+    assert result.reinitialised
+    assert "below the floor" in result.event
+    markers = forward_kinematics(SK, body.dims, result.poses[0]).markers
+    assert markers[:, 2].min() > -0.05
+    assert np.linalg.norm(result.poses[0].root_position[:2] - good.root_position[:2]) < 0.15
+    assert state.previous is None and state.residuals == ()  # the history restarts
+    # The next frame tracks on normally.
+    state, nxt = track_step(state, observer.observe(4, rec.frames.frame(4)), config)
+    assert not nxt.reinitialised

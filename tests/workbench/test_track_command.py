@@ -1,0 +1,103 @@
+"""``fieldtrack track``: end to end on a tiny recording, and its argument errors."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from tracker_core.body import DEFAULT_SKELETON as SK
+from tracker_core.errors import InputError
+from tracker_core.io import read_trc
+from tracker_core.synth import SynthConfig, synthesize
+from tracker_core.synth.config import CameraPlacement
+from tracker_core.synth.writer import load_ground_truth_poses
+from workbench.commands import bench, track
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "rec"
+    synthesize(out, SynthConfig(
+        motion="walk", layout="explicit", width=160, height=120, n_frames=6, fps=30.0, seed=2,
+        cameras=(CameraPlacement((4.5, 0.0, 2.0)), CameraPlacement((0.0, 4.5, 2.3)))))
+    return out
+
+
+def run(*argv: str) -> int:
+    parser = argparse.ArgumentParser(prog="fieldtrack")
+    sub = parser.add_subparsers(dest="command", required=True)
+    track.add_parser(sub)
+    bench.add_parser(sub)
+    args = parser.parse_args(list(argv))
+    return args.run(args)
+
+
+def test_track_writes_all_three_files(recording, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert run("track", str(recording), "--out", str(out), "--frames", "1:5", "--no-progress") == 0
+    said = capsys.readouterr()
+    assert "tracked 4 frames" in said.out and "initialised 1 person(s) automatically" in said.err
+    trc = read_trc(out / "joints.trc")
+    assert trc.positions_in_world.shape == (4, 15, 3)
+    np.testing.assert_array_equal(trc.frame_numbers, [2, 3, 4, 5])
+    assert np.isfinite(trc.positions_in_world).all()
+    doc = json.loads((out / "poses.json").read_text())
+    assert [f["frame"] for f in doc["frames"]] == [1, 2, 3, 4]
+    with (out / "diagnostics.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4 and rows[0]["n_cameras"] == "2"
+    assert float(rows[0]["secs_init"]) > 0 and float(rows[1]["secs_init"]) == 0
+    assert (out / "tracker.toml").is_file()
+
+
+def test_track_from_an_init_file_with_a_config(recording, tmp_path):
+    truth = load_ground_truth_poses(recording / "ground_truth" / "poses.json")
+    init = tmp_path / "pose.json"
+    init.write_text(json.dumps({"persons": [truth[0][0].to_dict(SK)]}), encoding="utf-8")
+    config = tmp_path / "tracker.toml"
+    config.write_text("[fit]\nmax_iterations = 5\n[body]\ngirth_rounds = 0\n", encoding="utf-8")
+    out = tmp_path / "out"
+    assert run("track", str(recording), "--out", str(out), "--init", str(init), "--config",
+               str(config), "--frames", ":3", "--persons", "1", "--no-progress") == 0
+    trc = read_trc(out / "joints.trc")
+    assert trc.positions_in_world.shape == (3, 15, 3)
+    with (out / "diagnostics.csv").open(newline="") as fh:
+        assert all(int(r["iterations"]) <= 5 for r in csv.DictReader(fh))
+
+
+def test_bad_arguments_are_clear_errors(recording, tmp_path):
+    with pytest.raises(SystemExit):
+        run("track", str(recording), "--out", str(tmp_path), "--frames", "5:2")
+    with pytest.raises(InputError, match="--frames"):
+        run("track", str(recording), "--out", str(tmp_path), "--frames", "2:99", "--no-progress")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[fit]\nmax_iterationz = 5\n", encoding="utf-8")
+    with pytest.raises(InputError, match="fit.max_iterationz: unknown key"):
+        run("track", str(recording), "--out", str(tmp_path), "--config", str(bad))
+
+
+def test_parse_frames():
+    assert track.parse_frames("3:10") == (3, 10)
+    assert track.parse_frames(":10") == (None, 10)
+    assert track.parse_frames("4:") == (4, None)
+    for text in ("10", "a:b", "5:5", "-1:3"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            track.parse_frames(text)
+
+
+def test_bench_table_marks_targets():
+    rows = [bench.CaseResult("walk", 4, 30, 25.0, 40.0, 0, 0, 3.0, 30.0, True),
+            bench.CaseResult("walk", 2, 30, 50.0, 90.0, 2, 1, 2.0, 45.0, False),
+            bench.CaseResult("walk", 1, 30, 80.0, 150.0, 9, 0, 1.0, None, False),
+            bench.CaseResult("cmu-walk", 0, 0, float("nan"), float("nan"), 0, 0, 0.0, None, False,
+                             note="skipped: no file")]
+    table = bench.format_table(rows).splitlines()
+    assert table[2].split()[-2] == "ok"
+    assert "MISSED" in table[3] and "reported" in table[4] and "skipped: no file" in table[5]
+    assert bench.target_mm(bench.MOTIONS[0], 4) == (30.0, True)
+    assert bench.target_mm(bench.MOTIONS[-1], 4) == (40.0, False)
+    assert bench.target_mm(bench.MOTIONS[0], 1) == (None, False)

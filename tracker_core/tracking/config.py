@@ -1,0 +1,585 @@
+"""The tracker's one configuration: every stage's settings, each default in its own dataclass.
+
+:class:`TrackerConfig` gathers the image stages' configs (:class:`SegmentationConfig`,
+:class:`AdaptiveConfig`, :class:`ContourConfig`, :class:`FieldConfig`, :class:`SkinConfig`),
+the fit's (:class:`FitConfig`) and the pipeline's own (:class:`ObserveConfig`,
+:class:`ClutterConfig`, :class:`BodyConfig`, :class:`InitConfig`, :class:`PredictionConfig`,
+:class:`DivergenceConfig`, :class:`RecoveryConfig`). Nothing here has a default anywhere else; a changed copy is
+:func:`dataclasses.replace`.
+
+TOML form (``fieldtrack track --config tracker.toml``): one table per field of
+:class:`TrackerConfig`, keys as the dataclass fields, nested tables for nested dataclasses
+(``[fit.gains]``); anything left out keeps its default::
+
+    [field]
+    backend = "edt"
+
+    [fit]
+    max_iterations = 20
+
+    [fit.gains]
+    knee = 0.5
+
+    [divergence]
+    residual_jump_factor = 4.0
+
+:func:`load_tracker_config` rejects unknown keys and wrong types with an
+:class:`~tracker_core.errors.InputError` naming the file and the dotted key
+(``"tracker.toml: fit.gains.kneee: unknown key, expected one of ..."``);
+:func:`tracker_config_to_dict` / :func:`save_tracker_config` write the same form back.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, fields, is_dataclass
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from tracker_core.contour import ContourConfig
+from tracker_core.errors import InputError
+from tracker_core.field import FieldConfig
+from tracker_core.fitting.config import FitConfig
+from tracker_core.io import write_text_atomic
+from tracker_core.segmentation import AdaptiveConfig, SegmentationConfig, SkinConfig
+
+__all__ = [
+    "BodyConfig",
+    "ClutterConfig",
+    "DivergenceConfig",
+    "InitConfig",
+    "ObserveConfig",
+    "PredictionConfig",
+    "RecoveryConfig",
+    "TrackerConfig",
+    "load_tracker_config",
+    "save_tracker_config",
+    "tracker_config_from_dict",
+    "tracker_config_to_dict",
+]
+
+_BACKGROUNDS = ("auto", "plate", "adaptive")
+_POSTURES = ("standing", "sitting")
+
+
+def _check(source: str, ok: bool, name: str, value: object, expected: str) -> None:
+    if not ok:
+        raise InputError(source, name, f"got {value!r}", expected)
+
+
+def _is_number(value: object) -> bool:
+    return (not isinstance(value, bool) and isinstance(value, (int, float))
+            and math.isfinite(value))
+
+
+@dataclass(frozen=True)
+class ClutterConfig:
+    """Static foreground clutter: objects absent from the plate but present in every frame.
+
+    A pixel is *static foreground* when it is foreground in at least
+    ``min_foreground_fraction`` of ``sample_frames`` frames spread over the sequence and its
+    intensity never changes (temporal standard deviation at most ``max_std``, 8-bit levels).
+    A chair that is missing from the plate, a checkerboard left on the floor: their pixels
+    pass both tests. So do the pixels of a person who sits perfectly still, which is why the
+    mask is not subtracted blindly (see :mod:`tracker_core.tracking.observe`): a static
+    component of the silhouette that the tracked model does not cover (beyond
+    ``model_margin_px``) is removed; static pixels the model covers are kept.
+
+    Attributes
+    ----------
+    enabled : bool
+        Learn and apply the mask (recordings with a plate only).
+    sample_frames : int
+        Frames sampled evenly over the recording to learn it.
+    min_frames : int
+        Recordings shorter than this are not searched for clutter: over a few frames a
+        person hardly moves, and "never changes" means nothing.
+    min_foreground_fraction : float
+        Fraction of the sampled frames a pixel must be foreground in, in (0, 1].
+    max_std : float
+        Largest temporal standard deviation of the pixel's grey level, 8-bit units.
+    model_margin_px : int
+        Static pixels within this distance of the projected model are kept, px.
+    moving_fraction : float
+        A silhouette at least this fraction of which is not static shows a moving person:
+        there, static pixels outside the (closed, hole-filled) moving part are clutter even
+        before any model exists. Below it (a person who sits still), only static
+        components without a single moving pixel are dropped until the model is known,
+        unitless.
+    """
+
+    enabled: bool = True
+    sample_frames: int = 40
+    min_frames: int = 30
+    min_foreground_fraction: float = 0.95
+    max_std: float = 6.0
+    model_margin_px: int = 6
+    moving_fraction: float = 0.4
+
+    def __post_init__(self) -> None:
+        s = "ClutterConfig"
+        _check(s, isinstance(self.sample_frames, int) and self.sample_frames >= 3,
+               "sample_frames", self.sample_frames, "an integer >= 3")
+        _check(s, isinstance(self.min_frames, int) and self.min_frames >= 3,
+               "min_frames", self.min_frames, "an integer >= 3")
+        _check(s, _is_number(self.min_foreground_fraction)
+               and 0 < self.min_foreground_fraction <= 1,
+               "min_foreground_fraction", self.min_foreground_fraction, "in (0, 1]")
+        _check(s, _is_number(self.max_std) and self.max_std >= 0, "max_std", self.max_std, ">= 0")
+        _check(s, isinstance(self.model_margin_px, int) and self.model_margin_px >= 0,
+               "model_margin_px", self.model_margin_px, "an integer >= 0")
+        _check(s, _is_number(self.moving_fraction) and 0 <= self.moving_fraction <= 1,
+               "moving_fraction", self.moving_fraction, "in [0, 1]")
+
+
+@dataclass(frozen=True)
+class ObserveConfig:
+    """How one camera's frame becomes an observation (silhouette -> contour -> field -> skin).
+
+    Attributes
+    ----------
+    background : str
+        ``"auto"`` (the plate when the recording has one, else the adaptive model),
+        ``"plate"`` (a camera without a plate is an error) or ``"adaptive"`` (ignore plates).
+    plateless : str
+        How a camera without a plate is segmented: ``"sequence_median"`` (the per-pixel
+        median of frames sampled over the recording is its plate) or ``"online"``
+        (:class:`~tracker_core.segmentation.AdaptiveSegmenter` with ``TrackerConfig.adaptive``,
+        warmed up on those frames, then updated every frame).
+    adaptive_warmup_frames : int
+        Plate-less cameras: frames sampled evenly over the recording that warm the
+        adaptive model up before tracking starts (for ``AdaptiveConfig.method="median"``
+        their per-pixel median *is* the plate).
+    min_silhouette_fraction : float
+        A camera whose silhouette covers less than this fraction of the image is left out
+        of that frame (nobody in view), unitless.
+    skin : bool
+        Detect skin-colour blobs inside the silhouette (Eq. 12-17).
+    skin_max_blob_fraction : float
+        Skin blobs larger than this fraction of the silhouette are dropped: a hand or a face
+        is a few percent of a person, a blob of half the torso is clothing of a skin-like
+        colour (a red shirt passes the YCrCb box), unitless.
+    cameras : tuple of str
+        Use only these cameras (names of the rig); empty: all.
+    """
+
+    background: str = "auto"
+    plateless: str = "sequence_median"
+    adaptive_warmup_frames: int = 60
+    min_silhouette_fraction: float = 0.001
+    skin: bool = True
+    skin_max_blob_fraction: float = 0.05
+    cameras: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        s = "ObserveConfig"
+        _check(s, self.background in _BACKGROUNDS, "background", self.background,
+               " or ".join(repr(b) for b in _BACKGROUNDS))
+        _check(s, self.plateless in ("sequence_median", "online"), "plateless", self.plateless,
+               "'sequence_median' or 'online'")
+        _check(s, isinstance(self.adaptive_warmup_frames, int) and self.adaptive_warmup_frames >= 1,
+               "adaptive_warmup_frames", self.adaptive_warmup_frames, "an integer >= 1")
+        _check(s, _is_number(self.min_silhouette_fraction) and 0 <= self.min_silhouette_fraction < 1,
+               "min_silhouette_fraction", self.min_silhouette_fraction, "in [0, 1)")
+        _check(s, _is_number(self.skin_max_blob_fraction) and 0 < self.skin_max_blob_fraction <= 1,
+               "skin_max_blob_fraction", self.skin_max_blob_fraction, "in (0, 1]")
+        object.__setattr__(self, "cameras", tuple(self.cameras))
+
+
+@dataclass(frozen=True)
+class BodyConfig:
+    """The tracked body model's dimensions.
+
+    Attributes
+    ----------
+    dimensions_file : str
+        A dimensions file (:func:`~tracker_core.body.load_dimensions`, TOML or JSON) used for
+        every person; empty: scale standard proportions by ``height_m``.
+    height_m : float
+        Stature of the model, metres; 0 estimates it per person at initialisation from the
+        silhouettes (head top and floor contact triangulated), clamped to
+        [``min_height_m``, ``max_height_m``]; used only without ``dimensions_file``.
+    min_height_m, max_height_m : float
+        Plausible statures, metres.
+    girth_rounds : int
+        At initialisation, rounds of fit + girth update that match the model's torso, arm
+        and leg girths to the silhouettes (clothes make people look thicker than standard
+        proportions); 0 keeps the dimensions as they are.
+    min_girth_factor, max_girth_factor : float
+        Bounds of each group's girth relative to the starting dimensions, unitless.
+    """
+
+    dimensions_file: str = ""
+    height_m: float = 0.0
+    min_height_m: float = 1.5
+    max_height_m: float = 2.0
+    girth_rounds: int = 3
+    min_girth_factor: float = 0.7
+    max_girth_factor: float = 1.9
+
+    def __post_init__(self) -> None:
+        s = "BodyConfig"
+        _check(s, _is_number(self.height_m) and (self.height_m == 0 or 0.5 <= self.height_m <= 2.5),
+               "height_m", self.height_m, "0 (estimate) or a stature in [0.5, 2.5] m")
+        _check(s, _is_number(self.min_height_m) and _is_number(self.max_height_m)
+               and 0.5 <= self.min_height_m < self.max_height_m <= 2.5,
+               "min_height_m/max_height_m", (self.min_height_m, self.max_height_m),
+               "0.5 <= min < max <= 2.5 m")
+        _check(s, isinstance(self.girth_rounds, int) and not isinstance(self.girth_rounds, bool)
+               and self.girth_rounds >= 0, "girth_rounds", self.girth_rounds, "an integer >= 0")
+        _check(s, _is_number(self.min_girth_factor) and _is_number(self.max_girth_factor)
+               and 0 < self.min_girth_factor <= 1 <= self.max_girth_factor,
+               "min_girth_factor/max_girth_factor", (self.min_girth_factor, self.max_girth_factor),
+               "0 < min <= 1 <= max")
+
+
+@dataclass(frozen=True)
+class InitConfig:
+    """Automatic initialisation (no ``--init POSE.json``).
+
+    Attributes
+    ----------
+    postures : tuple of str
+        Candidate postures, among ``"standing"`` (rest pose, feet on the floor) and
+        ``"sitting"`` (hips and knees flexed ~90 degrees, hands on the knees).
+    yaw_candidates : int
+        Facing directions tried per posture, evenly spaced over the full turn.
+    candidate_iterations : int
+        Fit iterations per candidate before the residuals are compared.
+    refine_iterations : int
+        Fit iterations of the chosen candidate.
+    sitting_hip_flexion, sitting_knee_flexion : float
+        The sitting candidate's hip pitch and knee flexion, radians.
+    motion_frames : int
+        The silhouette centroids of the frame this many frames after the first are
+        triangulated too, to find each person's direction of travel; 0 disables it.
+    motion_min_speed_m_s : float
+        Slower than this, the direction of travel is not used, m/s: people walk at 1 m/s
+        and more, but step back at up to 0.4 m/s to sit down.
+    motion_spread_rad : float
+        With a direction of travel, the candidate yaws are that direction and this much
+        either side of it (a walker faces the way they go; a silhouette alone hardly tells
+        front from back), radians.
+    min_component_fraction : float
+        Silhouette components smaller than this fraction of the image are ignored when the
+        people are located, unitless.
+    """
+
+    postures: tuple[str, ...] = _POSTURES
+    yaw_candidates: int = 8
+    candidate_iterations: int = 12
+    refine_iterations: int = 40
+    sitting_hip_flexion: float = 1.5
+    sitting_knee_flexion: float = 1.5
+    motion_frames: int = 8
+    motion_min_speed_m_s: float = 0.6
+    motion_spread_rad: float = 0.4
+    min_component_fraction: float = 0.0015
+
+    def __post_init__(self) -> None:
+        s = "InitConfig"
+        object.__setattr__(self, "postures", tuple(self.postures))
+        _check(s, len(self.postures) >= 1 and all(p in _POSTURES for p in self.postures),
+               "postures", self.postures, f"a non-empty list among {', '.join(_POSTURES)}")
+        for name, low in (("yaw_candidates", 1), ("candidate_iterations", 1),
+                          ("refine_iterations", 0), ("motion_frames", 0)):
+            value = getattr(self, name)
+            _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= low,
+                   name, value, f"an integer >= {low}")
+        for name in ("sitting_hip_flexion", "sitting_knee_flexion", "motion_min_speed_m_s",
+                     "motion_spread_rad", "min_component_fraction"):
+            value = getattr(self, name)
+            _check(s, _is_number(value) and value >= 0, name, value, "a number >= 0")
+
+
+@dataclass(frozen=True)
+class PredictionConfig:
+    """Prediction of the next frame's pose from the last two (constant velocity).
+
+    Attributes
+    ----------
+    method : str
+        ``"constant_velocity"`` or ``"none"`` (start every fit from the last pose).
+    damping : float
+        Fraction of the last frame-to-frame change carried forward, in [0, 1]
+        (1: pure constant velocity).
+    """
+
+    method: str = "constant_velocity"
+    damping: float = 1.0
+
+    def __post_init__(self) -> None:
+        s = "PredictionConfig"
+        _check(s, self.method in ("constant_velocity", "none"), "method", self.method,
+               "'constant_velocity' or 'none'")
+        _check(s, _is_number(self.damping) and 0 <= self.damping <= 1, "damping", self.damping,
+               "in [0, 1]")
+
+
+@dataclass(frozen=True)
+class DivergenceConfig:
+    """When a frame's fit counts as lost, so that the person is initialised again.
+
+    Attributes
+    ----------
+    enabled : bool
+    residual_jump_factor : float
+        Lost when the mean residual exceeds this factor times the running median of the
+        residuals of the last ``window_frames`` accepted frames, unitless.
+    min_residual_px : float
+        ...and exceeds this absolute residual too (a tiny median must not trigger), px.
+    window_frames : int
+        Length of the running median, frames.
+    min_history_frames : int
+        Accepted frames needed before the residual test applies.
+    floor_z_m : float
+        Lost when any marker is below this height, metres (a limb through the floor).
+    """
+
+    enabled: bool = True
+    residual_jump_factor: float = 3.0
+    min_residual_px: float = 4.0
+    window_frames: int = 15
+    min_history_frames: int = 5
+    floor_z_m: float = -0.05
+
+    def __post_init__(self) -> None:
+        s = "DivergenceConfig"
+        _check(s, _is_number(self.residual_jump_factor) and self.residual_jump_factor > 1,
+               "residual_jump_factor", self.residual_jump_factor, "a number > 1")
+        _check(s, _is_number(self.min_residual_px) and self.min_residual_px >= 0,
+               "min_residual_px", self.min_residual_px, ">= 0")
+        for name in ("window_frames", "min_history_frames"):
+            value = getattr(self, name)
+            _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= 1,
+                   name, value, "an integer >= 1")
+        _check(s, _is_number(self.floor_z_m), "floor_z_m", self.floor_z_m, "a height in metres")
+
+
+@dataclass(frozen=True)
+class RecoveryConfig:
+    """The search for a lost arm (:mod:`tracker_core.tracking.recover`).
+
+    Attributes
+    ----------
+    enabled : bool
+    unexplained_fraction : float
+        Search when, in some camera, more than this fraction of the silhouette lies beyond
+        ``margin_px`` of the projected model, unitless.
+    margin_px : int
+        Silhouette pixels this close to the model count as explained, px.
+    min_gain : float
+        A posture must raise the mean silhouette IoU by this much to be taken, unitless.
+    refit_iterations : int
+        Fit iterations after a posture was taken.
+    """
+
+    enabled: bool = True
+    unexplained_fraction: float = 0.06
+    margin_px: int = 3
+    min_gain: float = 0.01
+    refit_iterations: int = 15
+
+    def __post_init__(self) -> None:
+        s = "RecoveryConfig"
+        _check(s, _is_number(self.unexplained_fraction) and 0 < self.unexplained_fraction < 1,
+               "unexplained_fraction", self.unexplained_fraction, "in (0, 1)")
+        _check(s, isinstance(self.margin_px, int) and self.margin_px >= 0, "margin_px",
+               self.margin_px, "an integer >= 0")
+        _check(s, _is_number(self.min_gain) and self.min_gain >= 0, "min_gain", self.min_gain, ">= 0")
+        _check(s, isinstance(self.refit_iterations, int) and self.refit_iterations >= 1,
+               "refit_iterations", self.refit_iterations, "an integer >= 1")
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Everything ``fieldtrack track`` can be told, one frozen value.
+
+    Attributes
+    ----------
+    segmentation : SegmentationConfig
+        Plate subtraction and mask clean-up.
+    adaptive : AdaptiveConfig
+        Background model of cameras without a plate.
+    clutter : ClutterConfig
+        Static foreground clutter (objects missing from the plate).
+    contour : ContourConfig
+    field : FieldConfig
+    skin : SkinConfig
+    fit : FitConfig
+        One frame's fit.
+    observe : ObserveConfig
+        Which background, which cameras, when a camera is left out.
+    body : BodyConfig
+    init : InitConfig
+    prediction : PredictionConfig
+    divergence : DivergenceConfig
+    recovery : RecoveryConfig
+        The search for a lost arm.
+    """
+
+    segmentation: SegmentationConfig = SegmentationConfig()
+    adaptive: AdaptiveConfig = AdaptiveConfig()
+    clutter: ClutterConfig = ClutterConfig()
+    contour: ContourConfig = ContourConfig()
+    field: FieldConfig = FieldConfig()
+    skin: SkinConfig = SkinConfig()
+    fit: FitConfig = FitConfig()
+    observe: ObserveConfig = ObserveConfig()
+    body: BodyConfig = BodyConfig()
+    init: InitConfig = InitConfig()
+    prediction: PredictionConfig = PredictionConfig()
+    divergence: DivergenceConfig = DivergenceConfig()
+    recovery: RecoveryConfig = RecoveryConfig()
+
+
+# ----- dataclass <-> plain data ------------------------------------------------------------
+
+def _describe(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of {_describe(args[0])}"
+        return f"a list of {len(args)} values ({', '.join(_describe(a) for a in args)})"
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in typing.get_args(tp) if a is not type(None))
+    if is_dataclass(tp):
+        return f"a table ({tp.__name__})"
+    return {bool: "true or false", int: "an integer", float: "a number", str: "a string"}.get(
+        tp, getattr(tp, "__name__", str(tp)))
+
+
+def _convert(source: str, key: str, tp: Any, value: Any) -> Any:
+    """``value`` (TOML data) as type ``tp``, or an InputError naming ``source`` and ``key``."""
+    def wrong() -> InputError:
+        shown = repr(value) if not isinstance(value, dict) else "a table"
+        return InputError(source, key, f"{shown} has the wrong type", _describe(tp))
+
+    origin = typing.get_origin(tp)
+    if is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise wrong()
+        return _from_dict(source, key, tp, value)
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(tp):
+            if arg is type(None):
+                continue
+            try:
+                return _convert(source, key, arg, value)
+            except InputError:
+                pass
+        raise wrong()
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise wrong()
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(source, f"{key}[{i}]", args[0], v) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise InputError(source, key, f"{len(value)} values", _describe(tp))
+        return tuple(_convert(source, f"{key}[{i}]", a, v) for i, (a, v) in enumerate(zip(args, value)))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise wrong()
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise wrong()
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise wrong()
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise wrong()
+        return value
+    raise InputError(source, key, f"field of unsupported type {tp!r}", "a TOML-representable field")
+
+
+def _from_dict(source: str, prefix: str, cls: type, data: dict) -> Any:
+    hints = typing.get_type_hints(cls)
+    known = [f.name for f in fields(cls) if f.init]
+    for name in data:
+        if name not in known:
+            key = f"{prefix}.{name}" if prefix else name
+            raise InputError(source, key, "unknown key", f"one of {', '.join(known)}")
+    values = {name: _convert(source, f"{prefix}.{name}" if prefix else name, hints[name], v)
+              for name, v in data.items()}
+    try:
+        return cls(**values)
+    except InputError as exc:
+        # The sub-config's own validation names itself; name the file and the dotted key.
+        sub = exc.field or ""
+        key = ".".join(p for p in (prefix, sub) if p)
+        raise InputError(source, key or None, exc.problem, exc.expected) from None
+
+
+def _to_plain(value: Any) -> Any:
+    if is_dataclass(value):
+        out = {}
+        for f in fields(value):
+            if not f.init:
+                continue
+            plain = _to_plain(getattr(value, f.name))
+            if plain is not None:  # TOML has no null: a None field is left out (its default)
+                out[f.name] = plain
+        return out
+    if isinstance(value, (tuple, list)):
+        return [_to_plain(v) for v in value]
+    return value
+
+
+def tracker_config_to_dict(config: TrackerConfig) -> dict[str, Any]:
+    """Plain TOML-ready data (nested dicts, lists, numbers, strings, booleans) of ``config``."""
+    if not isinstance(config, TrackerConfig):
+        raise InputError("tracker_config_to_dict", "config", f"a {type(config).__name__}",
+                         "a TrackerConfig")
+    return _to_plain(config)
+
+
+def tracker_config_from_dict(data: dict[str, Any], *, source: str = "tracker config") -> TrackerConfig:
+    """Inverse of :func:`tracker_config_to_dict`; missing keys keep their defaults.
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and the dotted key of an unknown key, a wrong type or a value a
+        sub-config rejects.
+    """
+    if not isinstance(data, dict):
+        raise InputError(source, None, f"a {type(data).__name__}", "a table")
+    return _from_dict(source, "", TrackerConfig, data)
+
+
+def load_tracker_config(path: str | Path) -> TrackerConfig:
+    """Read a tracker TOML file (module docstring); missing keys keep their defaults.
+
+    Raises
+    ------
+    InputError
+        The file cannot be read or parsed, or has an unknown key or a wrong type (the message
+        names the file and the dotted key).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(path, None, f"cannot be read ({exc.strerror})", "a TOML file") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(path, None, f"not valid TOML ({exc})", "a TOML file") from None
+    return tracker_config_from_dict(data, source=str(path))
+
+
+def save_tracker_config(path: str | Path, config: TrackerConfig) -> None:
+    """Write ``config`` as TOML to ``path`` (every key, so the file documents the run), atomically."""
+    text = "# fieldtrack tracker configuration\n" + tomli_w.dumps(tracker_config_to_dict(config))
+    write_text_atomic(Path(path), text)

@@ -1,0 +1,518 @@
+"""The frame loop: predict, fit, detect divergence, re-initialise (method step 7 and beyond).
+
+:func:`track_step` is one frame, a pure function of the state and the frame's observation:
+
+1. **Predict** every person's pose from the last two (:func:`predict_pose`, constant
+   velocity: the root moves and turns, and every angle changes, as much as in the last frame).
+2. **Fit** the frame from the prediction (:func:`~tracker_core.fitting.fit_frame`), with
+   every camera that sees somebody; a frame no camera sees keeps the prediction.
+3. **Check** the fit (:func:`divergence_reason`): a pose with NaN, a marker through the floor
+   (below ``DivergenceConfig.floor_z_m``), or a residual jump (more than
+   ``residual_jump_factor`` times the running median of the accepted residuals and more than
+   ``min_residual_px``).
+4. On divergence **re-initialise** (:func:`~tracker_core.tracking.initialise.initialise`)
+   with the persons' models and last good positions, and say so in the result
+   (``reinitialised``, ``event``). The residual history restarts, so a person whose residual
+   is legitimately higher now is not re-initialised every frame.
+5. Otherwise, when the model leaves part of a silhouette unexplained (an arm raised faster
+   than the fit followed), **search arm postures** (:mod:`~tracker_core.tracking.recover`).
+
+:class:`Tracker` is the thin stateful wrapper the command line and the workbench use; a test
+runs both side by side and checks they agree.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Iterator, Mapping, Sequence
+
+import numpy as np
+
+from tracker_core.body import Pose, Skeleton, forward_kinematics
+from tracker_core.errors import InputError
+from tracker_core.fitting import BodyModel, fit_frame, measure_residual
+from tracker_core.fitting.model_contour import project_model_contour
+from tracker_core.geometry.camera import Camera
+from tracker_core.geometry.rotation import matrix_from_rotvec, rotvec_from_matrix
+from tracker_core.tracking.config import DivergenceConfig, PredictionConfig, TrackerConfig
+from tracker_core.tracking.girths import body_model, calibrate_girths
+from tracker_core.tracking.initialise import initialise, model_dimensions
+from tracker_core.tracking.locate import locate_people
+from tracker_core.tracking.observe import FrameObservation, Observer
+from tracker_core.tracking.recover import recover_limbs
+
+__all__ = [
+    "FrameResult",
+    "RecordingTracker",
+    "TrackState",
+    "Tracker",
+    "divergence_reason",
+    "expected_masks",
+    "predicted_poses",
+    "initial_state",
+    "predict_pose",
+    "predict_poses",
+    "track_step",
+]
+
+
+def predict_pose(previous: Pose | None, current: Pose, skeleton: Skeleton,
+                 config: PredictionConfig = PredictionConfig()) -> Pose:
+    """Constant-velocity prediction of the next frame's pose (pure).
+
+    With ``k = config.damping``: ``t' = t + k (t - t_prev)``; ``R' = exp(k log(R R_prev^T)) R``
+    (the last frame's turn applied again, world frame); ``q' = q + k (q - q_prev)`` clipped to
+    the joint limits.
+
+    Parameters
+    ----------
+    previous : Pose or None
+        The pose one frame before ``current``; None (or ``method="none"``) returns ``current``.
+    current : Pose
+    skeleton : Skeleton
+    config : PredictionConfig
+
+    Returns
+    -------
+    Pose
+    """
+    if previous is None or config.method == "none":
+        return current
+    k = float(config.damping)
+    position = current.root_position + k * (current.root_position - previous.root_position)
+    r_cur = matrix_from_rotvec(current.root_rotvec)
+    turn = rotvec_from_matrix(r_cur @ matrix_from_rotvec(previous.root_rotvec).T)
+    rotation = rotvec_from_matrix(matrix_from_rotvec(k * turn) @ r_cur)
+    angles = np.clip(current.angles + k * (current.angles - previous.angles),
+                     skeleton.lower, skeleton.upper)
+    return Pose(position, rotation, angles)
+
+
+def predict_poses(previous: Sequence[Pose] | None, current: Sequence[Pose], skeleton: Skeleton,
+                  config: PredictionConfig = PredictionConfig()) -> tuple[Pose, ...]:
+    """:func:`predict_pose` for every person."""
+    if previous is None:
+        return tuple(current)
+    return tuple(predict_pose(a, b, skeleton, config) for a, b in zip(previous, current))
+
+
+@dataclass(frozen=True, eq=False)
+class TrackState:
+    """What the tracker carries from one frame to the next.
+
+    Attributes
+    ----------
+    skeleton : Skeleton
+    bodies : tuple of BodyModel, one per person
+    poses : tuple of Pose
+        The latest estimate (after a frame) or the initial poses (before the first).
+    previous : tuple of Pose or None
+        The estimate one frame before ``poses`` (for the velocity); None right after an
+        initialisation.
+    residuals : tuple of float
+        Residuals of the last accepted frames, px, oldest first (at most
+        ``DivergenceConfig.window_frames``).
+    frame : int
+        Index of the frame ``poses`` belong to (-1: not yet tracked).
+    fitted : bool
+        Whether ``poses`` were fitted to frame ``frame`` already (True after
+        :func:`~tracker_core.tracking.initialise.initialise` on that frame).
+    fps : float
+        Frame rate, frames per second (turns frame-to-frame motion into speed).
+    """
+
+    skeleton: Skeleton
+    bodies: tuple[BodyModel, ...]
+    poses: tuple[Pose, ...]
+    previous: tuple[Pose, ...] | None = None
+    residuals: tuple[float, ...] = ()
+    frame: int = -1
+    fitted: bool = False
+    fps: float = 30.0
+
+    @property
+    def n_persons(self) -> int:
+        return len(self.bodies)
+
+
+def initial_state(skeleton: Skeleton, bodies: Sequence[BodyModel], poses: Sequence[Pose], *,
+                  frame: int = -1, fitted: bool = False, fps: float = 30.0) -> TrackState:
+    """A state to start tracking from (``poses`` are the first frame's starting poses)."""
+    bodies, poses = tuple(bodies), tuple(poses)
+    if not bodies or len(bodies) != len(poses):
+        raise InputError("initial_state", "poses", f"{len(poses)} poses for {len(bodies)} bodies",
+                         "one pose per body, at least one")
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError("initial_state", "fps", f"{fps!r}", "a frame rate > 0")
+    return TrackState(skeleton, bodies, poses, None, (), frame, fitted, float(fps))
+
+
+@dataclass(frozen=True, eq=False)
+class FrameResult:
+    """One tracked frame.
+
+    Attributes
+    ----------
+    frame : int
+        0-based index in the recording.
+    poses : tuple of Pose, one per person
+    iterations : int
+        Fit iterations (those of the re-initialisation's refinement when re-initialised).
+    residual_px : float
+        Mean ``|T|`` at the model contour over the used cameras, px; NaN when no camera saw
+        anybody.
+    residual_per_camera : mapping of str to float
+        Per used camera, px.
+    cameras_used : tuple of str
+    reinitialised : bool
+    event : str
+        Why the frame is special (divergence reason, "no camera sees anybody"); empty if not.
+    seconds : mapping of str to float
+        Per stage (observation stages, ``"fit"``, ``"init"``), seconds.
+    """
+
+    frame: int
+    poses: tuple[Pose, ...]
+    iterations: int
+    residual_px: float
+    residual_per_camera: Mapping[str, float]
+    cameras_used: tuple[str, ...]
+    reinitialised: bool = False
+    event: str = ""
+    seconds: Mapping[str, float] = field(default_factory=dict)
+
+
+def predicted_poses(state: TrackState, config: TrackerConfig) -> tuple[Pose, ...]:
+    """Where :func:`track_step` starts the fit of the frame after ``state`` (pure)."""
+    if state.fitted or state.previous is None:
+        return state.poses  # fitted to this very frame already, or no velocity known
+    return predict_poses(state.previous, state.poses, state.skeleton, config.prediction)
+
+
+def expected_masks(state: TrackState, cameras: Sequence[Camera],
+                   config: TrackerConfig) -> dict[str, np.ndarray]:
+    """Camera name -> projection of the predicted model(s), (H, W) bool.
+
+    The observer keeps static clutter inside these masks
+    (:func:`~tracker_core.tracking.observe.remove_static_clutter`).
+    """
+    poses = predicted_poses(state, config)
+    kins = [forward_kinematics(state.skeleton, b.dims, p) for b, p in zip(state.bodies, poses)]
+    posed = [b.topology.pose(k) for b, k in zip(state.bodies, kins)]
+    return {cam.name: np.array(project_model_contour(cam, posed).mask, dtype=bool)
+            for cam in cameras}
+
+
+def _marker_heights(state: TrackState, poses: Sequence[Pose]) -> list[float]:
+    return [float(forward_kinematics(state.skeleton, b.dims, p).markers[:, 2].min())
+            for b, p in zip(state.bodies, poses)]
+
+
+def divergence_reason(residual_px: float, lowest_marker_z: Sequence[float],
+                      history: Sequence[float], config: DivergenceConfig) -> str:
+    """Why a fit counts as lost, or ``""`` when it does not (pure).
+
+    Parameters
+    ----------
+    residual_px : float
+        The frame's fit residual, px.
+    lowest_marker_z : sequence of float
+        Per person, the height of the lowest marker, metres (NaN for a broken pose).
+    history : sequence of float
+        Residuals of the recent accepted frames, px.
+    config : DivergenceConfig
+
+    Returns
+    -------
+    str
+        E.g. ``"person 1 below the floor (marker at z = -0.21 m)"``.
+    """
+    if not config.enabled:
+        return ""
+    for p, z in enumerate(lowest_marker_z):
+        if not math.isfinite(z):
+            return f"person {p + 1} pose is not finite"
+        if z < config.floor_z_m:
+            return f"person {p + 1} below the floor (marker at z = {z:.2f} m)"
+    if not math.isfinite(residual_px):
+        return "residual is not finite"
+    if len(history) >= config.min_history_frames:
+        median = float(np.median(history))
+        if residual_px > config.residual_jump_factor * median and residual_px > config.min_residual_px:
+            return (f"residual jump ({residual_px:.1f} px > {config.residual_jump_factor:g} x "
+                    f"running median {median:.1f} px)")
+    return ""
+
+
+def _heading_hints(state: TrackState, config: TrackerConfig) -> list[float | None] | None:
+    """Direction of travel per person from the last frame's root motion, where fast enough."""
+    if state.previous is None:
+        return None
+    out: list[float | None] = []
+    for a, b in zip(state.previous, state.poses):
+        d = (b.root_position - a.root_position)[:2]
+        fast = float(np.linalg.norm(d)) * state.fps >= config.init.motion_min_speed_m_s
+        out.append(math.atan2(d[1], d[0]) if fast else None)
+    return out
+
+
+def track_step(state: TrackState, observation: FrameObservation,
+               config: TrackerConfig) -> tuple[TrackState, FrameResult]:
+    """Track one frame (module docstring); pure: the same inputs give the same outputs.
+
+    Parameters
+    ----------
+    state : TrackState
+        After the previous frame (or :func:`initial_state`).
+    observation : FrameObservation
+        This frame's views.
+    config : TrackerConfig
+
+    Returns
+    -------
+    state : TrackState
+        For the next frame.
+    result : FrameResult
+    """
+    seconds = dict(observation.seconds)
+    seconds.setdefault("fit", 0.0)
+    seconds.setdefault("init", 0.0)
+    skeleton = state.skeleton
+    obs = observation.observations()
+    names = observation.cameras_used
+    predicted = predicted_poses(state, config)
+    if not obs:
+        result = FrameResult(observation.frame, predicted, 0, math.nan, {}, (), False,
+                             "no camera sees anybody", seconds)
+        # Coast on the prediction once, with zero velocity afterwards.
+        new = replace(state, poses=predicted, previous=predicted, frame=observation.frame,
+                      fitted=False)
+        return new, result
+    t0 = time.perf_counter()
+    fit = fit_frame(skeleton, state.bodies, obs, predicted, config.fit)
+    seconds["fit"] = time.perf_counter() - t0
+    poses = tuple(fit.poses)
+    residual = float(fit.residual_px)
+    per_camera = {n: float(r) for n, r, c in zip(names, fit.residual_per_camera,
+                                                  fit.points_per_camera) if c > 0}
+    iterations = int(fit.iterations)
+    reason = divergence_reason(residual, _marker_heights(state, poses), state.residuals,
+                               config.divergence)
+    if reason:
+        t1 = time.perf_counter()
+        good = state.poses
+        init = initialise(skeleton, observation, state.n_persons, config, bodies=state.bodies,
+                          hints=[p.root_position for p in good],
+                          heading_hints=_heading_hints(state, config))
+        seconds["init"] = time.perf_counter() - t1
+        poses = init.poses
+        residual, per_camera = _measure(state, observation, poses, config)
+        iterations += init.iterations
+        result = FrameResult(observation.frame, poses, iterations, residual, per_camera,
+                             names, True, f"re-initialised: {reason}", seconds)
+        new = replace(state, poses=poses, previous=None, residuals=(), frame=observation.frame,
+                      fitted=False)
+        return new, result
+    t1 = time.perf_counter()
+    recovered, event = recover_limbs(skeleton, state.bodies, poses, observation, config)
+    if event:
+        poses = recovered
+        residual, per_camera = _measure(state, observation, poses, config)
+        iterations += config.recovery.refit_iterations
+    seconds["fit"] += time.perf_counter() - t1
+    history = (*state.residuals, residual)[-config.divergence.window_frames:]
+    result = FrameResult(observation.frame, poses, iterations, residual, per_camera, names,
+                         False, event, seconds)
+    consecutive = state.frame >= 0 and state.frame == observation.frame - 1
+    new = replace(state, poses=poses, previous=state.poses if consecutive else None,
+                  residuals=history, frame=observation.frame, fitted=False)
+    return new, result
+
+
+def _measure(state: TrackState, observation: FrameObservation, poses: Sequence[Pose],
+             config: TrackerConfig) -> tuple[float, dict[str, float]]:
+    residual, per_cam, counts = measure_residual(state.skeleton, state.bodies,
+                                                 observation.observations(), poses, config.fit)
+    names = observation.cameras_used
+    return float(residual), {n: float(r) for n, r, c in zip(names, per_cam, counts) if c > 0}
+
+
+class Tracker:
+    """Stateful wrapper of :func:`track_step` for the command line and the workbench.
+
+    Parameters
+    ----------
+    state : TrackState
+        The starting state (:func:`initial_state`).
+    config : TrackerConfig
+
+    Examples
+    --------
+    >>> tracker = Tracker(initial_state(skeleton, bodies, poses), config)  # doctest: +SKIP
+    >>> result = tracker.step(observer.observe(i, images))                 # doctest: +SKIP
+    """
+
+    def __init__(self, state: TrackState, config: TrackerConfig) -> None:
+        self.state = state
+        self.config = config
+        self.results: list[FrameResult] = []
+
+    @property
+    def poses(self) -> tuple[Pose, ...]:
+        """The latest estimate per person."""
+        return self.state.poses
+
+    def step(self, observation: FrameObservation) -> FrameResult:
+        """Track one frame, keep the result and return it."""
+        self.state, result = track_step(self.state, observation, self.config)
+        self.results.append(result)
+        return result
+
+
+# ----- a whole recording -------------------------------------------------------------------
+
+def _travel_headings(skeleton: Skeleton, observer: Observer, recording, start: int, stop: int,
+                     first: Sequence, config: TrackerConfig) -> list[float | None] | None:
+    """Direction of travel of each located person over the first ``motion_frames`` frames."""
+    ic = config.init
+    later = min(start + ic.motion_frames, stop - 1)
+    if ic.motion_frames <= 0 or later <= start:
+        return None
+    obs = observer.observe(later, recording.frames.frame(later))
+    try:
+        then = locate_people(obs.used_views, len(first), hints=[f.centroid for f in first],
+                             min_component_fraction=ic.min_component_fraction)
+    except InputError:
+        return None
+    secs = (later - start) / recording.fps
+    out: list[float | None] = []
+    for a, b in zip(first, then):
+        d = (b.centroid - a.centroid)[:2]
+        speed = float(np.linalg.norm(d)) / secs
+        out.append(math.atan2(d[1], d[0]) if speed >= ic.motion_min_speed_m_s else None)
+    return out
+
+
+class RecordingTracker:
+    """Track a whole recording (or frames ``[start, stop)`` of it), frame by frame.
+
+    Construction builds the :class:`~tracker_core.tracking.observe.Observer` (plates,
+    adaptive models, static clutter) and initialises every person on frame ``start``, from
+    ``init_poses`` or automatically; iterating yields one :class:`FrameResult` per frame.
+
+    Parameters
+    ----------
+    recording : Recording
+    config : TrackerConfig
+    start, stop : int, keyword-only
+        Frame range, 0-based, ``stop`` exclusive (None: to the end).
+    n_persons : int, keyword-only, optional
+        People to track; default the recording's ``persons`` (or the number of init poses).
+    init_poses : sequence of Pose, keyword-only, optional
+        Starting poses (``--init POSE.json``), one per person; automatic otherwise.
+
+    Attributes
+    ----------
+    bodies : tuple of BodyModel
+    init : InitResult or None
+        The automatic initialisation (None with ``init_poses``).
+    camera_names : tuple of str
+        Every camera of the rig.
+    """
+
+    def __init__(self, recording, config: TrackerConfig, *, start: int = 0, stop: int | None = None,
+                 n_persons: int | None = None, init_poses: Sequence[Pose] | None = None,
+                 skeleton: Skeleton | None = None) -> None:
+        from tracker_core.body import DEFAULT_SKELETON
+
+        self.recording = recording
+        self.config = config
+        self.skeleton = skeleton or DEFAULT_SKELETON
+        n = recording.n_frames
+        stop = n if stop is None else int(stop)
+        if not (0 <= start < stop <= n):
+            raise InputError("--frames", None, f"{start}:{stop}",
+                             f"A:B with 0 <= A < B <= {n} (the recording has {n} frames)")
+        self.start, self.stop = int(start), stop
+        if n_persons is None:
+            n_persons = len(init_poses) if init_poses is not None else max(1, recording.persons)
+        if n_persons < 1:
+            raise InputError("--persons", None, f"{n_persons}", "at least 1")
+        self.n_persons = int(n_persons)
+        self.camera_names = recording.rig.names
+        self.observer = Observer.for_recording(recording, config)
+        t0 = time.perf_counter()
+        images = recording.frames.frame(self.start)
+        first = self.observer.observe(self.start, images)
+        self.init = None
+        if init_poses is not None:
+            if len(init_poses) < self.n_persons:
+                raise InputError("--init", None, f"{len(init_poses)} poses",
+                                 f"at least {self.n_persons} (one per person)")
+            poses = tuple(init_poses[: self.n_persons])
+            bodies = tuple(self._file_body(first, pose) for pose in poses)
+            if config.body.girth_rounds > 0 and not config.body.dimensions_file and first.used_views:
+                bodies, poses, _, _ = calibrate_girths(self.skeleton, bodies, first.observations(),
+                                                       poses, config)
+                self.state = initial_state(self.skeleton, bodies, poses, frame=self.start, fitted=True,
+                                           fps=recording.fps)
+            else:
+                self.state = initial_state(self.skeleton, bodies, poses, fps=recording.fps)
+        else:
+            located = locate_people(first.used_views, self.n_persons,
+                                    min_component_fraction=config.init.min_component_fraction)
+            headings = _travel_headings(self.skeleton, self.observer, recording, self.start,
+                                        self.stop, located, config)
+            hints = [p.centroid for p in located]
+            self.init = initialise(self.skeleton, first, self.n_persons, config,
+                                   hints=hints, heading_hints=headings)
+            self.state = initial_state(self.skeleton, self.init.bodies, self.init.poses,
+                                       frame=self.start, fitted=True, fps=recording.fps)
+            if self.observer.clutter:
+                # Before any model, static clutter is told from the person by motion alone,
+                # which also takes feet planted all clip long; with the first model the
+                # silhouettes are redone and the candidates ranked again on them.
+                cameras = [recording.rig[n] for n in self.observer.camera_names]
+                again = self.observer.observe(self.start, images,
+                                              keep_masks=expected_masks(self.state, cameras, config))
+                second = initialise(self.skeleton, again, self.n_persons, config,
+                                    bodies=self.init.bodies, hints=hints, heading_hints=headings)
+                self.init = replace(second, iterations=second.iterations + self.init.iterations)
+                self.state = initial_state(self.skeleton, self.init.bodies, self.init.poses,
+                                           frame=self.start, fitted=True, fps=recording.fps)
+        self.init_seconds = time.perf_counter() - t0
+        self.bodies = self.state.bodies
+
+    def _file_body(self, observation: FrameObservation, pose: Pose) -> BodyModel:
+        bc = self.config.body
+        head = math.nan
+        if not bc.dimensions_file and bc.height_m == 0:
+            try:
+                located = locate_people(observation.used_views, 1, hints=[pose.root_position],
+                                        min_component_fraction=self.config.init.min_component_fraction)
+                head = located[0].head_top_z
+            except InputError:
+                pass
+        return body_model(self.skeleton, model_dimensions(self.skeleton, pose, head, self.config))
+
+    def __len__(self) -> int:
+        return self.stop - self.start
+
+    def __iter__(self) -> Iterator[FrameResult]:
+        rec, observer, cfg = self.recording, self.observer, self.config
+        cameras = [rec.rig[n] for n in observer.camera_names]
+        first = True
+        for i in range(self.start, self.stop):
+            t0 = time.perf_counter()
+            images = rec.frames.frame(i)
+            decode = time.perf_counter() - t0
+            keep = expected_masks(self.state, cameras, cfg) if observer.static_masks else None
+            obs = observer.observe(i, images, decode_secs=decode, keep_masks=keep)
+            self.state, result = track_step(self.state, obs, cfg)
+            if first and self.init_seconds:
+                result = replace(result, seconds={**result.seconds,
+                                                  "init": result.seconds.get("init", 0.0) + self.init_seconds})
+                first = False
+            yield result
