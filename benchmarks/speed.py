@@ -518,8 +518,9 @@ def _targets(rows: Sequence[SpeedRow]) -> list[str]:
     fmm, c2f = find(2, 1, "fmm"), find(2, 1)
     if fmm and c2f and c2f.frame_ms["field"] > 0:
         ratio = fmm.frame_ms["field"] / c2f.frame_ms["field"]
-        out.append(f"coarse-to-fine vs full-grid FMM field, 2 cams 640x480: {ratio:.1f}x faster "
-                   f"(target >= 5) {verdict(ratio >= 5)}")
+        out.append(f"field stage in the pipeline, 2 cams 640x480: full-grid FMM / coarse-to-fine "
+                   f"= {ratio:.1f}x (wall time of separate runs; the >= 5x target is judged on "
+                   f"the CPU-timed field table below)")
     for c in (2, 4):
         one, two = find(c, 1), find(c, 2)
         if one and two:

@@ -176,7 +176,8 @@ def test_iteration_timeline_steps_through_every_iteration_then_the_result(scene,
     logged = temporal(rows, "/fit/residual_px", "Scalars:scalars")
     expected = [(f, rec.residual_px) for f, (_, _, _, records) in enumerate(scene.frames)
                 for rec in records]
-    assert [(f, v[0]) for f, _, v in logged] == pytest.approx(expected)
+    assert [f for f, _, _ in logged] == [f for f, _ in expected]
+    assert [v[0] for _, _, v in logged] == pytest.approx([v for _, v in expected])
     ticks = [t for _, t, _ in logged]
     results = temporal(rows, "/residual_px/all", "Scalars:scalars")
     # Frame f's iterations take consecutive ticks; its result takes the next one.
@@ -272,8 +273,9 @@ def test_config_text_is_logged(recording):
 def test_without_iterations_only_the_last_iteration_is_logged(scene, tmp_path):
     rows = read_rrd(scene.write(tmp_path / "last.rrd", log_iterations=False))
     logged = temporal(rows, "/fit/residual_px", "Scalars:scalars")
-    assert [(f, v[0]) for f, _, v in logged] == pytest.approx(
-        [(f, records[-1].residual_px) for f, (_, _, _, records) in enumerate(scene.frames)])
+    expected = [(f, records[-1].residual_px) for f, (_, _, _, records) in enumerate(scene.frames)]
+    assert [f for f, _, _ in logged] == [f for f, _ in expected]
+    assert [v[0] for _, _, v in logged] == pytest.approx([v for _, v in expected])
 
 
 def test_mesh_every_rate_limits_the_link_transforms(scene, tmp_path):

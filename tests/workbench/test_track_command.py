@@ -97,7 +97,8 @@ def test_bench_table_marks_targets():
                              note="skipped: no file")]
     table = bench.format_table(rows).splitlines()
     assert table[2].split()[-2] == "ok"
-    assert "MISSED" in table[3] and "reported" in table[4] and "skipped: no file" in table[5]
+    assert "MISSED" in table[3] and "reported" in table[4] and table[5].split()[-2] == "[1]"
+    assert table[6] == "[1] cmu-walk, 0 camera(s): skipped: no file"
     assert bench.target_mm(bench.MOTIONS[0], 4) == (30.0, True)
     assert bench.target_mm(bench.MOTIONS[-1], 4) == (40.0, False)
     assert bench.target_mm(bench.MOTIONS[0], 1) == (None, False)

@@ -250,11 +250,13 @@ class InitConfig:
     yaw_candidates : int
         Facing directions tried per posture, evenly spaced over the full turn.
     candidate_iterations : int
-        Fit iterations per candidate before the residuals are compared.
+        Fit iterations per candidate before the candidates are compared.
     refine_iterations : int
-        Fit iterations of the chosen candidate.
+        Fit iterations of each refinement of the chosen candidates (and of every round of
+        the girth calibration).
     sitting_hip_flexion, sitting_knee_flexion : float
-        The sitting candidate's hip pitch and knee flexion, radians.
+        The sitting candidate's hip pitch and knee flexion, radians (positive hip pitch
+        swings the thigh forward in this skeleton: a seated hip is at about +90 degrees).
     motion_frames : int
         The silhouette centroids of the frame this many frames after the first are
         triangulated too, to find each person's direction of travel; 0 disables it.

@@ -31,7 +31,7 @@ from typing import Iterator, Mapping, Sequence
 import numpy as np
 
 from tracker_core.body import Pose, Skeleton, forward_kinematics
-from tracker_core.errors import InputError
+from tracker_core.errors import BodyModelError, InputError
 from tracker_core.fitting import BodyModel, fit_frame, measure_residual
 from tracker_core.fitting.model_contour import project_model_contour
 from tracker_core.geometry.camera import Camera
@@ -260,7 +260,8 @@ def _heading_hints(state: TrackState, config: TrackerConfig) -> list[float | Non
 
 def track_step(state: TrackState, observation: FrameObservation,
                config: TrackerConfig) -> tuple[TrackState, FrameResult]:
-    """Track one frame (module docstring); pure: the same inputs give the same outputs.
+    """Track one frame (module docstring); pure: the same inputs give the same outputs (but
+    for the measured ``seconds``).
 
     Parameters
     ----------
@@ -291,15 +292,22 @@ def track_step(state: TrackState, observation: FrameObservation,
                       fitted=False)
         return new, result
     t0 = time.perf_counter()
-    fit = fit_frame(skeleton, state.bodies, obs, predicted, config.fit)
+    try:
+        fit = fit_frame(skeleton, state.bodies, obs, predicted, config.fit)
+    except BodyModelError as exc:  # a step produced NaN or infinite angles: Pose refuses them
+        fit, broken = None, str(exc)
     seconds["fit"] = time.perf_counter() - t0
-    poses = tuple(fit.poses)
-    residual = float(fit.residual_px)
-    per_camera = {n: float(r) for n, r, c in zip(names, fit.residual_per_camera,
-                                                  fit.points_per_camera) if c > 0}
-    iterations = int(fit.iterations)
-    reason = divergence_reason(residual, _marker_heights(state, poses), state.residuals,
-                               config.divergence)
+    if fit is None:
+        poses, residual, per_camera, iterations = predicted, math.nan, {}, 0
+        reason = f"the fit broke down ({broken})"
+    else:
+        poses = tuple(fit.poses)
+        residual = float(fit.residual_px)
+        per_camera = {n: float(r) for n, r, c in zip(names, fit.residual_per_camera,
+                                                      fit.points_per_camera) if c > 0}
+        iterations = int(fit.iterations)
+        reason = divergence_reason(residual, _marker_heights(state, poses), state.residuals,
+                                   config.divergence)
     if reason:
         t1 = time.perf_counter()
         good = state.poses
@@ -470,18 +478,6 @@ class RecordingTracker:
                                    hints=hints, heading_hints=headings)
             self.state = initial_state(self.skeleton, self.init.bodies, self.init.poses,
                                        frame=self.start, fitted=True, fps=recording.fps)
-            if self.observer.clutter:
-                # Before any model, static clutter is told from the person by motion alone,
-                # which also takes feet planted all clip long; with the first model the
-                # silhouettes are redone and the candidates ranked again on them.
-                cameras = [recording.rig[n] for n in self.observer.camera_names]
-                again = self.observer.observe(self.start, images,
-                                              keep_masks=expected_masks(self.state, cameras, config))
-                second = initialise(self.skeleton, again, self.n_persons, config,
-                                    bodies=self.init.bodies, hints=hints, heading_hints=headings)
-                self.init = replace(second, iterations=second.iterations + self.init.iterations)
-                self.state = initial_state(self.skeleton, self.init.bodies, self.init.poses,
-                                           frame=self.start, fitted=True, fps=recording.fps)
         self.init_seconds = time.perf_counter() - t0
         self.bodies = self.state.bodies
 

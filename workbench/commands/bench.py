@@ -221,11 +221,12 @@ def _fmt(v: float, digits: int = 1) -> str:
 
 def format_table(rows: list[CaseResult]) -> str:
     head = ["motion", "cams", "frames", "mean mm", "p95 mm", "lost", "reinit", "target", "result", "secs"]
-    body = []
+    body, notes = [], []
     for r in rows:
         if r.note:
+            notes.append(f"[{len(notes) + 1}] {r.motion}, {r.n_cameras} camera(s): {r.note}")
             body.append([r.motion, str(r.n_cameras) if r.n_cameras else "-", "-", "-", "-", "-", "-",
-                         "-", r.note, "-"])
+                         "-", f"[{len(notes)}]", "-"])
             continue
         target = "reported" if r.target is None else (f"<= {r.target:g}" + (", 0 lost" if r.no_lost else ""))
         verdict = {None: "", True: "ok", False: "MISSED"}[r.passed]
@@ -233,7 +234,7 @@ def format_table(rows: list[CaseResult]) -> str:
                      str(r.lost), str(r.reinits), target, verdict, _fmt(r.seconds, 0)])
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
     line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
-    return "\n".join([line(head), line(["-" * w for w in widths]), *(line(b) for b in body)])
+    return "\n".join([line(head), line(["-" * w for w in widths]), *(line(b) for b in body), *notes])
 
 
 def format_iou(res: IouResult) -> str:
@@ -306,7 +307,7 @@ def run_accuracy(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="benchmarks (accuracy)", description=__doc__,
+    p = sub.add_parser("bench", help="benchmarks (accuracy, speed)", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     bench_sub = p.add_subparsers(dest="bench", required=True, metavar="BENCHMARK")
     acc = bench_sub.add_parser("accuracy", help="joint error on synthetic clips, IoU on real footage",
@@ -322,3 +323,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help=f"only these clips ({', '.join(m.name for m in MOTIONS)})")
     acc.add_argument("--no-real", action="store_true", help="skip the uu-sitting footage")
     acc.set_defaults(run=run_accuracy)
+    from workbench.commands.bench_speed import add_speed_parser
+
+    add_speed_parser(bench_sub)

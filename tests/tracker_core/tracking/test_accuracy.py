@@ -27,9 +27,9 @@ def tracked(path, config: TrackerConfig, **kwargs):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "the issue's target, not met yet: 150 mm mean with the paper update, 100-130 mm with "
-    "levenberg_marquardt (from the true first pose too: the two-view fit drifts, elbows and "
-    "wrists worst); strict, so it fails once the fit meets it and the mark must go"))
+    "the issue's target, not met yet: 103 mm mean with the default (paper) update, 95 mm with "
+    "levenberg_marquardt; from the true first pose too the two-view fit drifts (elbows and "
+    "wrists worst). Strict: it fails once the fit meets the target, and the mark must go"))
 def test_one_second_two_camera_walk_under_40_mm(walk_2cam):
     _, results, tracks, truth = tracked(walk_2cam, TrackerConfig())
     report = accuracy_report(tracks, truth)

@@ -170,3 +170,20 @@ def test_an_injected_bad_pose_is_detected_and_reinitialised(scene):
     # The next frame tracks on normally.
     state, nxt = track_step(state, observer.observe(4, rec.frames.frame(4)), config)
     assert not nxt.reinitialised
+
+
+def test_a_fit_that_breaks_down_is_reinitialised(scene, monkeypatch):
+    import tracker_core.tracking.tracker as tracker_module
+    from tracker_core.errors import BodyModelError
+
+    rec, config, observer, truth, body = scene
+
+    def broken(*args, **kwargs):
+        raise BodyModelError("Pose", "angles", "[nan, ...] has NaN or infinite values", "finite")
+
+    monkeypatch.setattr(tracker_module, "fit_frame", broken)
+    state = initial_state(SK, (body,), truth[2], frame=1, fps=rec.fps)
+    state, result = track_step(state, observer.observe(2, rec.frames.frame(2)), config)
+    assert result.reinitialised and "broke down" in result.event
+    assert np.isfinite(result.residual_px)
+    assert np.linalg.norm(result.poses[0].root_position[:2] - truth[2][0].root_position[:2]) < 0.15
