@@ -66,7 +66,11 @@ def test_track_from_an_init_file_with_a_config(recording, tmp_path):
     trc = read_trc(out / "joints.trc")
     assert trc.positions_in_world.shape == (3, 15, 3)
     with (out / "diagnostics.csv").open(newline="") as fh:
-        assert all(int(r["iterations"]) <= 5 for r in csv.DictReader(fh))
+        rows = list(csv.DictReader(fh))
+    # The fit's own steps obey the config; a limb search or a re-initialisation (named in the
+    # row's event) adds its refinement's steps on top.
+    plain = [r for r in rows if not r["event"] and r["reinitialised"] == "0"]
+    assert plain and all(int(r["iterations"]) <= 5 for r in plain)
 
 
 def test_bad_arguments_are_clear_errors(recording, tmp_path):

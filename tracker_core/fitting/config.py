@@ -92,6 +92,9 @@ class FitConfig:
         ``"paper"`` (the paper's Jacobian-transpose forces and moments, Eq. 5-11),
         ``"gauss_newton"`` or ``"levenberg_marquardt"`` (beyond the paper: a least-squares
         step over the same residuals, see :mod:`tracker_core.fitting.least_squares`).
+        The default is Levenberg-Marquardt: ``fieldtrack bench accuracy`` measured it
+        against the paper's update on every clip (README), and the paper's update lost
+        (walk, 4 cameras, 60 frames: 56 mm against 26 mm mean error).
     max_iterations : int
         Most steps per frame.
     tolerance_px : float
@@ -153,7 +156,7 @@ class FitConfig:
     """
 
     gains: GroupGains = GroupGains()
-    update: str = "paper"
+    update: str = "levenberg_marquardt"
     max_iterations: int = 30
     tolerance_px: float = 0.001
     patience: int = 3

@@ -11,7 +11,7 @@ into its part along ``B`` and the rest,
 A shadow darkens the plate but keeps its chromaticity: ``alpha`` in
 ``[shadow_min_ratio, 1]`` and a small ``CD``. A pixel is foreground when
 
-- its chromaticity differs: ``CD > max(chroma_threshold * |I|, noise_floor)``
+- its chromaticity differs: ``CD > max(chroma_threshold * |I|, chroma_floor)``
   (``CD / |I|`` is the sine of the angle between ``I`` and ``B``; the floor keeps dark,
   noisy pixels from flipping), or
 - it is darker than any shadow: ``alpha < shadow_min_ratio`` and ``(1 - alpha)|B| > noise_floor``, or
@@ -54,11 +54,19 @@ class SegmentationConfig:
         Largest sine of the angle between image and plate colour still counted as
         background (unitless, 0.08 is about 4.6 degrees).
     shadow_min_ratio : float
-        Darkest brightness ratio ``alpha`` a shadow can have (unitless, in (0, 1)).
+        Darkest brightness ratio ``alpha`` a shadow can have (unitless, in (0, 1)). At 0.35,
+        grey trousers over a dark floor tile passed for a shadow; 0.5 keeps them while
+        the soft shadows of an indoor scene (``alpha`` about 0.55 and up) stay background.
     highlight_max_ratio : float
         Brightest ratio still counted as background (unitless, >= 1).
     noise_floor : float
-        Smallest colour or brightness difference that can be foreground, 8-bit RGB units.
+        Smallest brightness difference (along the plate colour) that can be foreground,
+        8-bit RGB units. Brightness drifts with exposure and lighting far more than hue.
+    chroma_floor : float
+        Smallest colour distortion ``CD`` that can be foreground, 8-bit RGB units. Sensor
+        noise gives a median ``CD`` of about 2 (rendered and real footage alike), so 9 keeps
+        noise out while a shaded hand over a beige floor (``CD`` 12 to 18) stays in: at 15
+        the hands fell out of the silhouette and the fit hid the forearms in the torso.
     open_px, close_px : int
         Diameters of the elliptical opening and closing kernels, px (0 = skip).
     min_area_fraction : float
@@ -72,9 +80,10 @@ class SegmentationConfig:
 
     median_px: int = 3
     chroma_threshold: float = 0.08
-    shadow_min_ratio: float = 0.35
+    shadow_min_ratio: float = 0.5
     highlight_max_ratio: float = 1.3
     noise_floor: float = 15.0
+    chroma_floor: float = 9.0
     open_px: int = 3
     close_px: int = 7
     min_area_fraction: float = 0.002
@@ -88,6 +97,7 @@ class SegmentationConfig:
         _require(0 < self.shadow_min_ratio < 1, "shadow_min_ratio", self.shadow_min_ratio, "in (0, 1)")
         _require(self.highlight_max_ratio >= 1, "highlight_max_ratio", self.highlight_max_ratio, ">= 1")
         _require(self.noise_floor >= 0, "noise_floor", self.noise_floor, ">= 0")
+        _require(self.chroma_floor >= 0, "chroma_floor", self.chroma_floor, ">= 0")
         _require(self.open_px >= 0 and self.close_px >= 0, "open_px/close_px",
                  (self.open_px, self.close_px), "integers >= 0")
         _require(0 <= self.min_area_fraction < 1, "min_area_fraction", self.min_area_fraction, "in [0, 1)")
@@ -176,7 +186,7 @@ def _colour_foreground(image_f: np.ndarray, plate_f: np.ndarray, plate_inv_norm2
     # |I - alpha B|^2 = |I|^2 - alpha^2 |B|^2 (I splits into orthogonal parts); compared, not
     # rooted, so no clamp at 0 is needed.
     cd2 = image_norm2 - alpha * dot
-    floor2 = np.float32(config.noise_floor) ** 2
+    floor2 = np.float32(config.chroma_floor) ** 2
     colour = cd2 > np.maximum(np.float32(config.chroma_threshold) ** 2 * image_norm2, floor2)
     off = (alpha - 1.0) * plate_norm  # brightness change along the plate colour, 8-bit units
     colour |= (alpha < config.shadow_min_ratio) & (off < -config.noise_floor)

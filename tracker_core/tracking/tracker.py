@@ -26,13 +26,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Iterator, Mapping, Sequence
+from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
 from tracker_core.body import Pose, Skeleton, forward_kinematics
 from tracker_core.errors import BodyModelError, InputError
-from tracker_core.fitting import BodyModel, fit_frame, measure_residual
+from tracker_core.fitting import BodyModel, IterationRecord, fit_frame, measure_residual
 from tracker_core.fitting.model_contour import project_model_contour
 from tracker_core.geometry.camera import Camera
 from tracker_core.geometry.rotation import matrix_from_rotvec, rotvec_from_matrix
@@ -171,6 +171,10 @@ class FrameResult:
         Why the frame is special (divergence reason, "no camera sees anybody"); empty if not.
     seconds : mapping of str to float
         Per stage (observation stages, ``"fit"``, ``"init"``), seconds.
+    records : tuple of IterationRecord
+        The fit's iterations (``FitResult.records``) when :func:`track_step` was asked for
+        them (``record=True``), else empty. Of a re-initialised frame: the rejected fit's.
+        Left out of comparisons and the repr.
     """
 
     frame: int
@@ -182,6 +186,7 @@ class FrameResult:
     reinitialised: bool = False
     event: str = ""
     seconds: Mapping[str, float] = field(default_factory=dict)
+    records: tuple[IterationRecord, ...] = field(default=(), compare=False, repr=False)
 
 
 def predicted_poses(state: TrackState, config: TrackerConfig) -> tuple[Pose, ...]:
@@ -258,8 +263,8 @@ def _heading_hints(state: TrackState, config: TrackerConfig) -> list[float | Non
     return out
 
 
-def track_step(state: TrackState, observation: FrameObservation,
-               config: TrackerConfig) -> tuple[TrackState, FrameResult]:
+def track_step(state: TrackState, observation: FrameObservation, config: TrackerConfig, *,
+               record: bool = False) -> tuple[TrackState, FrameResult]:
     """Track one frame (module docstring); pure: the same inputs give the same outputs (but
     for the measured ``seconds``).
 
@@ -270,6 +275,9 @@ def track_step(state: TrackState, observation: FrameObservation,
     observation : FrameObservation
         This frame's views.
     config : TrackerConfig
+    record : bool, keyword-only
+        Keep the fit's iterations in ``FrameResult.records`` (for a diagnostics sink); the
+        track itself is the same either way.
 
     Returns
     -------
@@ -293,14 +301,16 @@ def track_step(state: TrackState, observation: FrameObservation,
         return new, result
     t0 = time.perf_counter()
     try:
-        fit = fit_frame(skeleton, state.bodies, obs, predicted, config.fit)
+        fit = fit_frame(skeleton, state.bodies, obs, predicted, config.fit, record=record)
     except BodyModelError as exc:  # a step produced NaN or infinite angles: Pose refuses them
         fit, broken = None, str(exc)
     seconds["fit"] = time.perf_counter() - t0
     if fit is None:
         poses, residual, per_camera, iterations = predicted, math.nan, {}, 0
+        records: tuple[IterationRecord, ...] = ()
         reason = f"the fit broke down ({broken})"
     else:
+        records = tuple(fit.records)
         poses = tuple(fit.poses)
         residual = float(fit.residual_px)
         per_camera = {n: float(r) for n, r, c in zip(names, fit.residual_per_camera,
@@ -319,7 +329,7 @@ def track_step(state: TrackState, observation: FrameObservation,
         residual, per_camera = _measure(state, observation, poses, config)
         iterations += init.iterations
         result = FrameResult(observation.frame, poses, iterations, residual, per_camera,
-                             names, True, f"re-initialised: {reason}", seconds)
+                             names, True, f"re-initialised: {reason}", seconds, records)
         new = replace(state, poses=poses, previous=None, residuals=(), frame=observation.frame,
                       fitted=False)
         return new, result
@@ -332,7 +342,7 @@ def track_step(state: TrackState, observation: FrameObservation,
     seconds["fit"] += time.perf_counter() - t1
     history = (*state.residuals, residual)[-config.divergence.window_frames:]
     result = FrameResult(observation.frame, poses, iterations, residual, per_camera, names,
-                         False, event, seconds)
+                         False, event, seconds, records)
     consecutive = state.frame >= 0 and state.frame == observation.frame - 1
     new = replace(state, poses=poses, previous=state.poses if consecutive else None,
                   residuals=history, frame=observation.frame, fitted=False)
@@ -372,10 +382,14 @@ class Tracker:
         """The latest estimate per person."""
         return self.state.poses
 
-    def step(self, observation: FrameObservation) -> FrameResult:
-        """Track one frame, keep the result and return it."""
-        self.state, result = track_step(self.state, observation, self.config)
-        self.results.append(result)
+    def step(self, observation: FrameObservation, *, record: bool = False) -> FrameResult:
+        """Track one frame, keep the result and return it.
+
+        With ``record=True`` the returned result carries the fit's iterations (``records``);
+        the one kept in ``results`` does not, so a long track's memory stays bounded.
+        """
+        self.state, result = track_step(self.state, observation, self.config, record=record)
+        self.results.append(replace(result, records=()) if result.records else result)
         return result
 
 
@@ -420,6 +434,12 @@ class RecordingTracker:
         People to track; default the recording's ``persons`` (or the number of init poses).
     init_poses : sequence of Pose, keyword-only, optional
         Starting poses (``--init POSE.json``), one per person; automatic otherwise.
+    on_frame : callable, keyword-only, optional
+        Per-frame hook ``on_frame(result, observation, images)`` (e.g. a Rerun sink), called
+        before each result is yielded, with ``result.records`` filled (the fit's iterations)
+        and ``images`` the frame's RGB images in rig order. The yielded results drop the
+        records again (memory stays bounded); the track is the same with or without a hook,
+        and without one nothing is recorded.
 
     Attributes
     ----------
@@ -428,15 +448,20 @@ class RecordingTracker:
         The automatic initialisation (None with ``init_poses``).
     camera_names : tuple of str
         Every camera of the rig.
+    on_frame : callable or None
+        The hook; may be set after construction (it is read before every frame).
     """
 
     def __init__(self, recording, config: TrackerConfig, *, start: int = 0, stop: int | None = None,
                  n_persons: int | None = None, init_poses: Sequence[Pose] | None = None,
-                 skeleton: Skeleton | None = None) -> None:
+                 skeleton: Skeleton | None = None,
+                 on_frame: Callable[[FrameResult, FrameObservation, Sequence[np.ndarray]], None]
+                 | None = None) -> None:
         from tracker_core.body import DEFAULT_SKELETON
 
         self.recording = recording
         self.config = config
+        self.on_frame = on_frame
         self.skeleton = skeleton or DEFAULT_SKELETON
         n = recording.n_frames
         stop = n if stop is None else int(stop)
@@ -506,9 +531,13 @@ class RecordingTracker:
             decode = time.perf_counter() - t0
             keep = expected_masks(self.state, cameras, cfg) if observer.static_masks else None
             obs = observer.observe(i, images, decode_secs=decode, keep_masks=keep)
-            self.state, result = track_step(self.state, obs, cfg)
+            hook = self.on_frame
+            self.state, result = track_step(self.state, obs, cfg, record=hook is not None)
             if first and self.init_seconds:
                 result = replace(result, seconds={**result.seconds,
                                                   "init": result.seconds.get("init", 0.0) + self.init_seconds})
                 first = False
+            if hook is not None:
+                hook(result, obs, images)
+                result = replace(result, records=())
             yield result

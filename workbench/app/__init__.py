@@ -9,6 +9,7 @@ Modules (pure ones first, viser only in ``scene``, ``gui`` and ``server``):
 - :mod:`~workbench.app.frames`: display-sized frame cache and its prefetcher;
 - :mod:`~workbench.app.engine`: observation, fitting and tracking for the UI;
 - :mod:`~workbench.app.track_files`: a ``fieldtrack track`` folder read back and saved;
+- :mod:`~workbench.app.live`: ``serve --live``: live frames fed into a ring of timeline slots;
 - :mod:`~workbench.app.worker`: background jobs;
 - :mod:`~workbench.app.scene`, :mod:`~workbench.app.gui`: the viser scene and controls;
 - :mod:`~workbench.app.actions`, :mod:`~workbench.app.server`: :class:`WorkbenchServer`.

@@ -275,15 +275,27 @@ class ActionsMixin:
                      + (f" ({left} tracked frame(s) outside that run not saved)" if left else ""))
 
     def save_rerun(self, path: str, first: int, last: int) -> None:
-        """Write tracked frames ``first..last`` with their observations to a ``.rrd`` file."""
+        """Write tracked frames ``first..last`` with their observations and fit iterations to a
+        ``.rrd`` file, in the background.
+
+        The results do not keep their fit's iterations, so each frame is tracked again from
+        the state before it (:meth:`~workbench.app.engine.Engine.replay`: the core's step is
+        pure) with the iterations recorded; this costs about as much as tracking the frames.
+        A frame whose start state cannot be re-created exactly is logged without its
+        iterations (its observation and result only): the first frame of each tracked run
+        (it started from an automatic initialisation or a hand-set pose, which are not
+        kept), and any frame whose replay does not give its stored result again (e.g. the
+        configuration or the body dimensions changed since it was tracked). The status line
+        says how many.
+        """
         if not rerun_available():
             self._report("Rerun export needs workbench/rerun_sink.py and rerun-sdk")
             return
         target = Path(path).expanduser()
         with self.lock:
-            results = [self.state.results[f] for f in range(int(first), int(last) + 1)
-                       if f in self.state.results]
+            tracked = dict(self.state.results)
             config, dims = self.state.config, list(self.state.dims)
+        results = [tracked[f] for f in range(int(first), int(last) + 1) if f in tracked]
         if not results:
             self._report(f"frames {first}-{last} are not tracked: nothing to save")
             return
@@ -293,15 +305,20 @@ class ActionsMixin:
 
             target.parent.mkdir(parents=True, exist_ok=True)
             text = tomli_w.dumps(tracker_config_to_dict(config))
+            without = 0
             with RerunSink(target, self.recording.rig, self.skeleton, text,
                            bodies=self.engine.bodies(dims)) as sink:
                 for r in results:
                     if should_stop():
                         break
+                    replayed = self.engine.replay(r.frame, tracked, config, dims)
+                    without += replayed is None
                     obs = self.engine.observe(r.frame, config)
                     images, _ = self.engine.decode(r.frame)
-                    sink.on_frame(r, obs, images)
+                    sink.on_frame(r, obs, images,
+                                  records=replayed.records if replayed is not None else ())
+            note = f", {without} of them without fit iterations (start state not known)" if without else ""
             self._report(f"saved {len(results)} frame(s) ({results[0].frame}-{results[-1].frame}) "
-                         f"to {target}")
+                         f"to {target}{note}")
         self._submit("save rerun recording", job)
 

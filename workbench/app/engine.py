@@ -21,7 +21,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import OrderedDict
-from typing import Callable, Iterator, Sequence
+from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -48,6 +48,15 @@ from tracker_core.tracking.tracker import (
 from workbench.app.state import StartPoint
 
 __all__ = ["Engine", "observation_key", "observer_key"]
+
+
+def _same_track(a: FrameResult, b: FrameResult, *, atol: float = 1e-9) -> bool:
+    """Whether two results of one frame have the same poses (metres, radians) and iterations."""
+    if (a.frame, a.iterations, a.reinitialised, len(a.poses)) != (b.frame, b.iterations,
+                                                                  b.reinitialised, len(b.poses)):
+        return False
+    return all(np.allclose(getattr(p, k), getattr(q, k), rtol=0.0, atol=atol)
+               for p, q in zip(a.poses, b.poses) for k in ("root_position", "root_rotvec", "angles"))
 
 
 def observer_key(config: TrackerConfig) -> tuple:
@@ -130,6 +139,14 @@ class Engine:
             self._observations.move_to_end(key)
             while len(self._observations) > self.cache_frames:
                 self._observations.popitem(last=False)
+
+    def replace_observation(self, frame: int, obs: FrameObservation, config: TrackerConfig) -> None:
+        """Forget every cached observation of ``frame`` and keep ``obs`` (made under ``config``)
+        instead: the frame's images changed (a live frame reusing a slot, ``serve --live``)."""
+        with self._lock:
+            for key in [k for k in self._observations if k[0] == int(frame)]:
+                del self._observations[key]
+        self._keep(frame, obs, config)
 
     def decode(self, frame: int) -> tuple[tuple[np.ndarray, ...], float]:
         """Frame ``frame``'s full-resolution images and the seconds the decode took."""
@@ -243,6 +260,70 @@ class Engine:
             raise InputError("step", f"frame {frame}", "no camera sees anybody",
                              "a frame where some camera has a silhouette")
         return fit_iteration(self.skeleton, self.bodies(dims), observations, tuple(poses), config.fit)
+
+    def replay(self, frame: int, results: Mapping[int, FrameResult], config: TrackerConfig,
+               dims: Sequence[BodyDimensions]) -> FrameResult | None:
+        """Track frame ``frame`` again with its fit's iterations (``records``), or None.
+
+        :func:`track_step` is pure, so from the state the tracker had after frame
+        ``frame - 1``, re-created from ``results``, it gives the stored result again, this
+        time with ``record=True``. That state holds frame ``frame - 1``'s poses; the velocity
+        from frame ``frame - 2``'s (none after a re-initialisation or when ``frame - 2`` is not
+        tracked, zero after a frame no camera saw; a run started at ``frame - 1`` from its own
+        poses had none either, so that is tried second); and the residuals of the accepted
+        frames before (the divergence test's history).
+
+        Parameters
+        ----------
+        frame : int
+        results : mapping of int to FrameResult
+            The tracked frames (``WorkbenchState.results``), at least ``frame - 1`` and
+            ``frame``.
+        config : TrackerConfig
+        dims : sequence of BodyDimensions, one per person
+
+        Returns
+        -------
+        FrameResult or None
+            The replayed result (same poses and iterations as ``results[frame]``, with
+            ``records``). None when the start state is not known exactly: frame ``frame - 1``
+            is not tracked (the first frame of a run, started from an automatic
+            initialisation or a hand-set pose, neither of which is kept), or no re-created
+            state gives the stored result again (the configuration or body dimensions changed
+            since, a loaded track's rounded poses, an online background model that has seen
+            other frames since).
+        """
+        f = int(frame)
+        stored, last = results.get(f), results.get(f - 1)
+        if stored is None or last is None:
+            return None
+        history: list[float] = []
+        g = f - 1
+        while g in results and len(history) < config.divergence.window_frames:
+            r = results[g]
+            if r.reinitialised:                 # the history restarts after it
+                break
+            if r.cameras_used:                  # a frame no camera saw leaves it as it was
+                history.append(float(r.residual_px))
+            g -= 1
+        if last.reinitialised:
+            candidates = [None]
+        elif not last.cameras_used:             # coasted on the prediction: zero velocity
+            candidates = [last.poses]
+        else:
+            before = results.get(f - 2)
+            candidates = [None] if before is None else [before.poses, None]
+        observer = self.observer(config)
+        cameras = [self.recording.rig[n] for n in observer.camera_names]
+        for previous in candidates:
+            state = TrackState(self.skeleton, self.bodies(dims), tuple(last.poses), previous,
+                               tuple(reversed(history)), f - 1, False, self.recording.fps)
+            keep = expected_masks(state, cameras, config) if observer.static_masks else None
+            obs = self.observe(f, config, keep_masks=keep)
+            _, result = track_step(state, obs, config, record=True)
+            if _same_track(result, stored):
+                return result
+        return None
 
     # ----- what the overlays draw -------------------------------------------------------------
     def model_overlay(self, camera_index: int, config: TrackerConfig, dims: Sequence[BodyDimensions],

@@ -89,6 +89,15 @@ class DisplayFrames:
                 _, (old, _) = self._cache.popitem(last=False)
                 self._bytes -= sum(s.nbytes for s in old)
 
+    def replace(self, frame: int, images: Sequence[np.ndarray]) -> None:
+        """Like :meth:`put`, but a frame already cached is replaced (its images changed: a live
+        frame reusing a slot, ``serve --live``)."""
+        with self._lock:
+            old = self._cache.pop(frame, None)
+            if old is not None:
+                self._bytes -= sum(s.nbytes for s in old[0])
+        self.put(frame, images)
+
     def get(self, frame: int) -> tuple[tuple[np.ndarray, ...], tuple[DisplayScale, ...]]:
         """Frame ``frame``'s display images (read-only, rig order) and their scales,
         decoding it first when it is not cached."""

@@ -66,6 +66,8 @@ CONFIG_CONTROLS: tuple[ConfigControl, ...] = (
                   folder="Segmentation"),
     ConfigControl("segmentation.noise_floor", "noise floor", "slider", 0.0, 60.0, 1.0,
                   folder="Segmentation"),
+    ConfigControl("segmentation.chroma_floor", "chroma floor", "slider", 0.0, 40.0, 0.5,
+                  folder="Segmentation"),
     ConfigControl("fit.enable_skin", "skin pulls", "checkbox", folder="Segmentation"),
     ConfigControl("skin.model", "skin model", "dropdown", options=("ycrcb", "hsv"), folder="Segmentation"),
 )

@@ -4,6 +4,8 @@ Serves a viser workbench (3D scene, camera views with the silhouette, distance f
 and forces, playback, tracking controls, pose editing, export) on ``--host``/``--port`` and
 prints its URL. ``--track OUT`` names a track folder: shown when it holds a track
 (``fieldtrack track``'s ``poses.json``), and where "Save track" writes by default.
+With ``--live [SRC ...]`` it shows live sources as they are tracked
+(:mod:`workbench.commands.live`).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from pathlib import Path
 
 from tracker_core.errors import InputError
 from tracker_core.recording import load_recording
+from workbench.commands.live import add_live_arguments, run_live
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
@@ -35,6 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trim", action="store_true",
                    help="accept cameras with different frame counts, using the shortest")
     add_server_arguments(p)
+    add_live_arguments(p, serve=True)
     p.set_defaults(run=run)
 
 
@@ -44,6 +48,8 @@ def check_port(port: int) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.live is not None:
+        return run_live(args)
     from workbench.app import WorkbenchServer  # viser is imported only when serving
 
     check_port(args.port)

@@ -1,8 +1,11 @@
 """``fieldtrack track RECORDING --out OUT``: track the people of a recording, write TRC/JSON/CSV.
 
 Writes ``OUT/joints.trc`` (``joints_P1.trc``... for several persons), ``OUT/poses.json``,
-``OUT/diagnostics.csv`` and ``OUT/tracker.toml`` (see :mod:`tracker_core.tracking.outputs`).
+``OUT/diagnostics.csv`` and ``OUT/tracker.toml`` (see :mod:`tracker_core.tracking.outputs`);
+with ``--rrd FILE`` also a Rerun recording of every tracker stage (:mod:`workbench.rerun_sink`).
 Interrupted with Ctrl-C, it writes the frames tracked so far and exits with status 130.
+With ``--live [SRC ...]`` it tracks live sources as their frames arrive
+(:mod:`workbench.commands.live`).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from tracker_core.tracking import (
     poses_from_file,
     write_outputs,
 )
+from workbench.commands.live import add_live_arguments, run_live
 
 log = logging.getLogger(__name__)
 
@@ -52,12 +56,40 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="track frames A to B-1, 0-based (default: all)")
     p.add_argument("--persons", type=int, default=None, metavar="N",
                    help="people to track (default: the recording's, or the --init file's)")
+    p.add_argument("--rrd", type=Path, default=None, metavar="FILE",
+                   help="write a Rerun recording of every tracker stage")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar (default: when stderr is a terminal)")
+    add_live_arguments(p)
     p.set_defaults(run=run)
 
 
+def _rerun_sink(path: Path, recording, tracker: RecordingTracker, config: TrackerConfig):
+    """A :class:`~workbench.rerun_sink.RerunSink` on ``path`` (``--rrd``), fed by ``tracker``'s
+    per-frame hook with every frame's observation, images and fit iterations (after any hook
+    already set)."""
+    import tomli_w
+
+    from tracker_core.tracking import tracker_config_to_dict
+    from workbench.rerun_sink import RerunSink  # imports rerun: only with --rrd
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sink = RerunSink(path, recording.rig, DEFAULT_SKELETON,
+                     tomli_w.dumps(tracker_config_to_dict(config)), bodies=tracker.bodies)
+    before = tracker.on_frame
+
+    def hook(result, obs, images) -> None:
+        if before is not None:
+            before(result, obs, images)
+        sink.on_frame(result, obs, images, records=result.records)
+
+    tracker.on_frame = hook
+    return sink
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.live is not None:
+        return run_live(args)
     config = load_tracker_config(args.config) if args.config is not None else TrackerConfig()
     if args.persons is not None and args.persons < 1:
         raise InputError("--persons", None, f"{args.persons}", "at least 1")
@@ -72,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"initialised {tracker.n_persons} person(s) automatically ({postures}) "
               f"in {tracker.init_seconds:.1f} s, residual {tracker.init.residual_px:.2f} px",
               file=sys.stderr)
+    sink = _rerun_sink(args.rrd, recording, tracker, config) if args.rrd is not None else None
     show = sys.stderr.isatty() if args.progress is None else args.progress
     results = []
     interrupted = False
@@ -95,6 +128,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+        if sink is not None:
+            sink.close()
     if not results:
         print("fieldtrack track: interrupted before the first frame, nothing written", file=sys.stderr)
         return 130
@@ -105,7 +140,8 @@ def run(args: argparse.Namespace) -> int:
     n_reinit = sum(r.reinitialised for r in results)
     print(f"tracked {len(results)} frames of {recording.name} in {took:.1f} s "
           f"({len(results) / took:.1f} frames/s), {n_reinit} re-initialisation(s)")
-    for path in (*paths.trc, paths.poses, paths.diagnostics):
+    rrd = (sink.path,) if sink is not None else ()
+    for path in (*paths.trc, paths.poses, paths.diagnostics, *rrd):
         print(f"  wrote {path}")
     if interrupted:
         print("fieldtrack track: interrupted, wrote the frames tracked so far", file=sys.stderr)

@@ -161,3 +161,42 @@ def test_bad_image_rejected(image, match):
 def test_bad_config_rejected():
     with pytest.raises(InputError, match="SegmentationConfig: shadow_min_ratio"):
         SegmentationConfig(shadow_min_ratio=1.5)
+
+
+def _uniform(colour, shape=(40, 40)) -> np.ndarray:
+    return np.broadcast_to(np.asarray(colour, np.uint8), (*shape, 3)).copy()
+
+
+def _split(image_rgb, plate_rgb) -> tuple[float, float]:
+    """Brightness ratio and colour distortion of one colour pair, computed here by hand."""
+    i, b = np.asarray(image_rgb, float), np.asarray(plate_rgb, float)
+    alpha = i @ b / (b @ b)
+    return alpha, float(np.linalg.norm(i - alpha * b))
+
+
+def test_shaded_hand_over_a_beige_floor_is_foreground():
+    # Colours of a shaded hand and the floor tile behind it, read off a rendered frame.
+    hand, floor = (88, 66, 48), (110, 100, 81)
+    alpha, cd = _split(hand, floor)
+    cfg = SegmentationConfig()
+    # A hue change the floor keeps out (CD 14.6 < 15) but above any sensor noise.
+    assert cfg.chroma_floor < cd < 15.0 and cd > cfg.chroma_threshold * np.linalg.norm(hand)
+    assert cfg.shadow_min_ratio < alpha < 1.0  # as bright as a shadow: only the hue tells
+    image = _uniform(floor)
+    image[10:30, 10:30] = hand
+    raw = PlateSegmenter(_uniform(floor), cfg).raw(image)
+    assert raw[12:28, 12:28].all() and not raw[:5].any()
+    old = PlateSegmenter(_uniform(floor), SegmentationConfig(chroma_floor=15.0)).raw(image)
+    assert not old[12:28, 12:28].any()
+
+
+def test_grey_cloth_darker_than_a_shadow_is_foreground_but_the_shadow_is_not():
+    floor = (120, 120, 120)
+    image = _uniform(floor)
+    image[5:20, 5:35] = (55, 55, 55)    # grey trousers: alpha 0.46, no hue change
+    image[25:38, 5:35] = (70, 70, 70)   # a soft shadow: alpha 0.58
+    assert _split((55, 55, 55), floor)[0] < SegmentationConfig().shadow_min_ratio
+    assert _split((70, 70, 70), floor)[0] > SegmentationConfig().shadow_min_ratio
+    raw = PlateSegmenter(_uniform(floor), SegmentationConfig()).raw(image)
+    assert raw[7:18, 7:33].all()
+    assert not raw[27:36, 7:33].any()

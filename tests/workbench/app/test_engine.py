@@ -8,6 +8,7 @@ import pytest
 from tracker_core.fitting import measure_residual
 from tracker_core.tracking.config import TrackerConfig
 from workbench.app.engine import Engine, observation_key
+from tracker_core.tracking import TrackState, predicted_poses, track_step
 from workbench.app.state import StartPoint, config_with
 
 CONFIG = TrackerConfig()
@@ -46,7 +47,7 @@ def test_fit_from_a_shifted_pose_lowers_the_residual(walk, truth):
 def test_one_step_lowers_the_residual(walk, truth):
     poses, dims = truth
     engine = Engine(walk)
-    first = engine.step(4, CONFIG, dims, (shifted(poses[4][0], 0.08),))
+    first = engine.step(4, CONFIG, dims, (shifted(poses[4][0], 0.15),))  # about 4 px here
     second = engine.step(4, CONFIG, dims, first.next_poses)
     assert second.residual_px < first.residual_px
 
@@ -65,14 +66,22 @@ def test_model_overlay_at_the_truth_lies_on_the_silhouette(walk, truth):
 def test_track_from_poses_continues_frame_by_frame(walk, truth):
     poses, dims = truth
     engine = Engine(walk)
-    # Continue a track whose frames 1 and 2 are the truth: the walker (12 cm a frame) is
-    # predicted with the track's velocity, so the root stays within a stride's part of the
-    # truth over frames 3-5 (from a standstill it falls 9-23 cm behind).
+    # Continue a track whose frames 1 and 2 are the truth: the engine must run the core's
+    # frame loop from that state (velocity from frames 1-2), frame after frame.
     start = StartPoint(3, tuple(poses[2]), tuple(poses[1]), False)
     results = list(engine.track(start, CONFIG, dims, 1, stop=6))
     assert [r.frame for r in results] == [3, 4, 5]
+    state = TrackState(engine.skeleton, engine.bodies(dims), tuple(poses[2]), tuple(poses[1]),
+                       (), 2, False)
+    assert np.allclose(predicted_poses(state, CONFIG)[0].root_position,
+                       2 * poses[2][0].root_position - poses[1][0].root_position)
     for r in results:
-        assert np.linalg.norm(r.poses[0].root_position - poses[r.frame][0].root_position) < 0.08
+        state, expected = track_step(state, engine.observe(r.frame, CONFIG), CONFIG)
+        assert r.iterations == expected.iterations
+        got, want = r.poses[0], expected.poses[0]
+        for a, b in ((got.root_position, want.root_position), (got.root_rotvec, want.root_rotvec),
+                     (got.angles, want.angles)):
+            assert np.allclose(a, b, atol=1e-9)
 
 
 def test_should_stop_ends_tracking(walk, truth):

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 APP = Path(__file__).resolve().parents[3] / "workbench" / "app"
-PURE = ("state.py", "posing.py", "overlays.py", "render.py", "frames.py", "engine.py",
+PURE = ("state.py", "live.py", "posing.py", "overlays.py", "render.py", "frames.py", "engine.py",
         "track_files.py", "worker.py")
 
 
