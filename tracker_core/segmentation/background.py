@@ -56,9 +56,10 @@ class SegmentationConfig:
     shadow_min_ratio : float
         Darkest brightness ratio ``alpha`` a shadow can have (unitless, in (0, 1)). The
         trade-off of dark clothes against deep shadows: at 0.5 grey trousers over a dark
-        floor tile stay foreground (two synthetic people on 4 cameras: 68 against 139 mm over
-        30 frames), but the contact shadows of uu-sitting join the silhouette (IoU in cam2
-        0.77 against 0.82), so the default keeps real footage's shadows out.
+        floor tile stay foreground (``fieldtrack bench accuracy``: two synthetic people on 4
+        cameras 59 mm against 159 mm at 0.35, sit down and stand up 98 against 199 mm), while
+        uu-sitting's contact shadows join its silhouette (IoU 0.75 to 0.81 against 0.78 to
+        0.82). ``benchmarks/configs/real-footage.toml`` holds the other choice.
     highlight_max_ratio : float
         Brightest ratio still counted as background (unitless, >= 1).
     noise_floor : float
@@ -68,9 +69,8 @@ class SegmentationConfig:
         Smallest colour distortion ``CD`` that can be foreground, 8-bit RGB units. Sensor
         noise gives a median ``CD`` of about 2 (rendered and real footage alike); a shaded
         hand over a beige floor has ``CD`` 12 to 18, and at 15 the hands fell out of the
-        silhouette and the fit hid the forearms in the torso. Below 12 the colour fringe
-        that video compression leaves around a person (chroma subsampling) joins the
-        silhouette of real footage.
+        silhouette and the fit hid the forearms in the torso. Low floors let in the colour
+        fringe that video compression (chroma subsampling) leaves around a person.
     open_px, close_px : int
         Diameters of the elliptical opening and closing kernels, px (0 = skip).
     min_area_fraction : float
@@ -84,10 +84,10 @@ class SegmentationConfig:
 
     median_px: int = 3
     chroma_threshold: float = 0.08
-    shadow_min_ratio: float = 0.35
+    shadow_min_ratio: float = 0.5
     highlight_max_ratio: float = 1.3
     noise_floor: float = 15.0
-    chroma_floor: float = 12.0
+    chroma_floor: float = 9.0
     open_px: int = 3
     close_px: int = 7
     min_area_fraction: float = 0.002

@@ -193,9 +193,9 @@ def test_shaded_hand_over_a_beige_floor_is_foreground():
 def test_grey_cloth_darker_than_a_shadow_is_foreground_but_the_shadow_is_not():
     floor = (120, 120, 120)
     image = _uniform(floor)
-    image[5:20, 5:35] = (38, 38, 38)    # dark grey trousers: alpha 0.32, no hue change
+    image[5:20, 5:35] = (55, 55, 55)    # grey trousers: alpha 0.46, no hue change
     image[25:38, 5:35] = (70, 70, 70)   # a soft shadow: alpha 0.58
-    assert _split((38, 38, 38), floor)[0] < SegmentationConfig().shadow_min_ratio
+    assert _split((55, 55, 55), floor)[0] < SegmentationConfig().shadow_min_ratio
     assert _split((70, 70, 70), floor)[0] > SegmentationConfig().shadow_min_ratio
     raw = PlateSegmenter(_uniform(floor), SegmentationConfig()).raw(image)
     assert raw[7:18, 7:33].all()
