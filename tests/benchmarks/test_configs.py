@@ -17,8 +17,7 @@ def test_real_footage_config_keeps_deep_shadows_and_fringes_out():
     assert config.fit == TrackerConfig().fit
 
 
-def test_paper_update_config_changes_the_update_and_its_stopping_rule():
+def test_paper_update_config_changes_only_the_update():
     config = load_tracker_config(CONFIGS / "paper-update.toml")
     assert config.fit.update == "paper" and TrackerConfig().fit.update == "levenberg_marquardt"
-    assert config.fit.tolerance_px < TrackerConfig().fit.tolerance_px
     assert config.segmentation == TrackerConfig().segmentation

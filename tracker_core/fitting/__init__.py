@@ -20,7 +20,6 @@ from tracker_core.fitting.fit import (
     IterationRecord,
     PersonStep,
     fit_frame,
-    fit_score,
     fit_iteration,
     measure_residual,
 )

@@ -104,13 +104,7 @@ class FitConfig:
         Stop after this many consecutive steps that did not bring the residual more than
         ``tolerance_px`` below the best so far (1: stop at the first such step). The mean
         over the *visible* points is not monotone even when the pose improves (a hand
-        crossing the torso's edge adds and removes points), hence more than 1. Measured
-        (4 cameras, Levenberg-Marquardt, 60 frames): patience 2 with ``tolerance_px`` 0.02
-        against 3 with 0.001 takes half the iterations (walk 5.2 against 11.1 per frame,
-        wave 3.3 against 7.1, two people 6.5 against 12.7) at no loss (26.8 against 26.6,
-        31.6 against 33.6, 78.8 against 92.9 mm); 0.05 stops too early (two people 103 mm).
-        The paper's update takes smaller steps and wants 0.001 and 3
-        (``benchmarks/configs/paper-update.toml``).
+        crossing the torso's edge adds and removes points), hence the default 3.
     sample_spacing_px : float
         Spacing of the samples along each projected contour edge, px.
     visibility_offset_px : float
@@ -164,8 +158,8 @@ class FitConfig:
     gains: GroupGains = GroupGains()
     update: str = "levenberg_marquardt"
     max_iterations: int = 30
-    tolerance_px: float = 0.02
-    patience: int = 2
+    tolerance_px: float = 0.001
+    patience: int = 3
     sample_spacing_px: float = 2.0
     visibility_offset_px: float = 2.0
     max_distance_px: float = 40.0

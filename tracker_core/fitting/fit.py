@@ -50,7 +50,7 @@ from tracker_core.fitting.skin_forces import (
 from tracker_core.geometry.camera import Camera
 
 __all__ = ["BodyModel", "CameraObservation", "CameraRecord", "PersonStep", "IterationRecord",
-           "FitResult", "fit_iteration", "fit_frame", "fit_score", "measure_residual"]
+           "FitResult", "fit_iteration", "fit_frame", "measure_residual"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,7 +220,7 @@ class FitResult:
     Attributes
     ----------
     poses : tuple of Pose
-        Fitted pose per person (the evaluated poses with the lowest :func:`fit_score`).
+        Fitted pose per person (the evaluated poses with the lowest residual).
     iterations : int
         Steps taken, ``len(history) - 1`` (a converged loop's last :func:`fit_iteration`
         only measured the residual; its proposed step is dropped).
@@ -397,34 +397,10 @@ def measure_residual(skeleton: Skeleton, bodies: Sequence[BodyModel],
     return _summary(records)
 
 
-def fit_score(cameras: Sequence[CameraRecord | None]) -> float:
-    """What :func:`fit_frame` minimises and watches to stop, px.
-
-    The mean ``|T|`` over the kept contour points of every camera, with every skin pull
-    counted as ``weight`` points (its weight is in contour points, see
-    :mod:`~tracker_core.fitting.skin_forces`) at its distance ``|f_hand|`` from the blob.
-    Without pulls it is the residual itself. A hand pulled across the torso barely changes
-    the contour residual, so a stopping rule on the contour alone stopped it half-way.
-    """
-    total = count = 0.0
-    for cam in cameras:
-        if cam is None:
-            continue
-        total += cam.residual_px * cam.n_points
-        count += cam.n_points
-        for pull in cam.skin:
-            total += pull.weight * float(np.hypot(*pull.force_2d))
-            count += pull.weight
-    return total / count if count else 0.0
-
-
 def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
               observations: tuple[CameraObservation, ...], initial_poses: tuple[Pose, ...],
               config: FitConfig = FitConfig(), *, record: bool = False) -> FitResult:
     """Fit every person to one frame: :func:`fit_iteration` until the residual settles.
-
-    The loop keeps the evaluated poses of lowest :func:`fit_score` (the residual, with the
-    skin pulls) and stops when it has not fallen by ``tolerance_px`` for ``patience`` steps.
 
     Parameters
     ----------
@@ -443,19 +419,18 @@ def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
     poses = tuple(initial_poses)
     history: list[float] = []
     records: list[IterationRecord] = []
-    best = None  # (score, residual, poses, per camera, counts)
+    best = None
     stalled = 0
     converged = False
     for _ in range(config.max_iterations):
         rec = fit_iteration(skeleton, bodies, observations, poses, config)
         history.append(rec.residual_px)
-        score = fit_score(rec.cameras)
-        if best is None or score < best[0] - config.tolerance_px:
+        if best is None or rec.residual_px < best[0] - config.tolerance_px:
             stalled = 0
         else:
             stalled += 1
-        if best is None or score < best[0]:
-            best = (score, rec.residual_px, poses, rec.residual_per_camera, rec.points_per_camera)
+        if best is None or rec.residual_px < best[0]:
+            best = (rec.residual_px, poses, rec.residual_per_camera, rec.points_per_camera)
         if stalled >= config.patience:
             converged = True
             break
@@ -463,14 +438,12 @@ def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
             records.append(rec)
         poses = rec.next_poses
     else:
-        _, cameras = _observe(skeleton, bodies, observations, poses, config, with_skin=True)
-        residual, per_cam, counts = _summary(cameras)
+        residual, per_cam, counts = measure_residual(skeleton, bodies, observations, poses, config)
         history.append(residual)
-        score = fit_score(cameras)
-        if score < best[0]:
-            best = (score, residual, poses, per_cam, counts)
+        if residual < best[0]:
+            best = (residual, poses, per_cam, counts)
     # A converged loop evaluated one step it did not keep: it counts (and records) all but that.
     iterations = len(history) - 1
-    return FitResult(poses=best[2], iterations=iterations, residual_px=best[1],
-                     residual_per_camera=best[3], points_per_camera=best[4],
+    return FitResult(poses=best[1], iterations=iterations, residual_px=best[0],
+                     residual_per_camera=best[2], points_per_camera=best[3],
                      history=np.array(history), converged=converged, records=tuple(records))

@@ -51,9 +51,7 @@ CASES = [
 def test_single_perturbed_dof_is_recovered(body, truth, update, dof, delta, tol):
     pose, obs = truth
     start = pose.with_angle(SK, dof, pose.angle(SK, dof) + delta)
-    # Run to convergence (the default stopping rule is tuned for tracking, frame to frame).
-    res = fit_frame(SK, (body,), obs, (start,), FitConfig(update=update, max_iterations=40,
-                                                          tolerance_px=0.001, patience=3))
+    res = fit_frame(SK, (body,), obs, (start,), FitConfig(update=update, max_iterations=40))
     err = res.poses[0].angles - pose.angles
     k = SK.dof_index(dof)
     assert abs(err[k]) < tol, f"{dof} off by {err[k]:+.3f} rad after {res.iterations} steps"
@@ -88,9 +86,7 @@ def two_views(truth, synth):
 def test_two_cameras_recover_a_dof(body, two_views, update, dof, delta, tol):
     pose, obs = two_views
     start = pose.with_angle(SK, dof, pose.angle(SK, dof) + delta)
-    # Run to convergence (the default stopping rule is tuned for tracking, frame to frame).
-    res = fit_frame(SK, (body,), obs, (start,), FitConfig(update=update, max_iterations=40,
-                                                          tolerance_px=0.001, patience=3))
+    res = fit_frame(SK, (body,), obs, (start,), FitConfig(update=update, max_iterations=40))
     err = res.poses[0].angles - pose.angles
     assert abs(err[SK.dof_index(dof)]) < tol
     assert np.abs(err).max() < 0.07
@@ -121,10 +117,7 @@ def test_two_people_side_by_side_are_not_swapped(body, pair, update):
     toward = np.array([0.0, 0.1, 0.0])          # each starts 10 cm towards the other
     start = (a.with_root(position=a.root_position + toward).with_angles(SK, r_elbow_flexion=0.7),
              b.with_root(position=b.root_position - toward).with_angles(SK, l_knee_flexion=0.6))
-    # Run to convergence: the paper's update takes small steps (the default stopping rule is
-    # tuned for Levenberg-Marquardt, frame to frame).
-    res = fit_frame(SK, (body, body), obs, start, FitConfig(update=update, tolerance_px=0.001,
-                                                            patience=3))
+    res = fit_frame(SK, (body, body), obs, start, FitConfig(update=update))
     for fitted, own, other in zip(res.poses, (a, b), (b, a)):
         err = np.linalg.norm(fitted.root_position - own.root_position)
         assert err < 0.025
@@ -136,16 +129,14 @@ def test_two_people_side_by_side_are_not_swapped(body, pair, update):
 def test_fit_frame_is_the_loop_of_fit_iteration(body, truth):
     pose, obs = truth
     start = pose.with_angle(SK, "r_knee_flexion", 0.7)
-    cfg = FitConfig(max_iterations=4, enable_skin=False)  # without pulls the score is the residual
+    cfg = FitConfig(max_iterations=4)
     res = fit_frame(SK, (body,), obs, (start,), cfg, record=True)
-    poses, history, visited = (start,), [], []
+    poses, history = (start,), []
     for _ in range(cfg.max_iterations):
         rec = fit_iteration(SK, (body,), obs, poses, cfg)
         history.append(rec.residual_px)
-        visited.append(poses)
         poses = rec.next_poses
     history.append(measure_residual(SK, (body,), obs, poses, cfg)[0])
-    visited.append(poses)
     if res.converged:
         assert len(res.history) < len(history)
     np.testing.assert_array_equal(res.history, history[:len(res.history)])
@@ -154,9 +145,10 @@ def test_fit_frame_is_the_loop_of_fit_iteration(body, truth):
         assert rec.residual_px == history[k]
     best = int(np.argmin(res.history))
     assert res.residual_px == res.history[best]
-    np.testing.assert_array_equal(res.poses[0].angles, visited[best][0].angles)
     if best < len(res.records):
         np.testing.assert_array_equal(res.poses[0].angles, res.records[best].poses[0].angles)
+    else:
+        np.testing.assert_array_equal(res.poses[0].angles, poses[0].angles)
 
 
 def test_records_carry_the_diagnostics(body, truth):
