@@ -22,6 +22,7 @@ the page clock from typing a frame into the slider's box to the camera image cha
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -91,16 +92,43 @@ def main(argv: list[str] | None = None) -> int:
             from workbench.app.browser import launch_chromium, open_workbench, slider_to_image_ms
 
             app.set_view("image")
+            # When the server hears of each new frame and finishes its redraw (epoch seconds),
+            # to split the page's figure into browser -> server, server, server -> image.
+            heard: dict[int, float] = {}
+            drawn: list[float] = []
+            set_frame, redraw = app.set_frame, app.redraw
+
+            def heard_frame(frame: int) -> None:
+                heard.setdefault(int(frame), time.time())
+                set_frame(frame)
+
+            def timed(changes=None):
+                out = redraw(changes)
+                drawn.append(time.time())
+                return out
+
+            app.set_frame, app.redraw = heard_frame, timed
             app.start()
             with launch_chromium(viewport=(1280, 800)) as context:
                 page = open_workbench(context, app.url)
                 time.sleep(2.0)
-                ms = []
+                ms, to_server, server, to_image = [], [], [], []
                 for f in frames[:8]:
                     time.sleep(0.5)
+                    origin = page.evaluate("() => performance.timeOrigin")
                     ms.append(slider_to_image_ms(page, app, f))
+                    t_input = (origin + page.evaluate("() => window.__fieldtrackInput")) / 1e3
+                    t_image = t_input + ms[-1] / 1e3
+                    done = min((t for t in drawn if t >= heard.get(f, math.inf)), default=math.nan)
+                    to_server.append((heard.get(f, math.nan) - t_input) * 1e3)
+                    server.append((done - heard.get(f, math.nan)) * 1e3)
+                    to_image.append((t_image - done) * 1e3)
             print(f"{'browser: slider -> new image':<34} median {statistics.median(ms):6.1f} ms, "
                   f"max {max(ms):6.1f} ms  (n = {len(ms)})")
+            print(f"{'  of which page -> server':<34} median {statistics.median(to_server):6.1f} ms")
+            print(f"{'  server: redraw and send':<34} median {statistics.median(server):6.1f} ms")
+            print(f"{'  server -> image shown':<34} median {statistics.median(to_image):6.1f} ms "
+                  f"(websocket, decoding, software WebGL)")
     finally:
         app.stop()
     return 0

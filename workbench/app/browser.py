@@ -130,11 +130,24 @@ def click_button(page: Any, name: str) -> None:
     page.get_by_role("button", name=name, exact=True).click()
 
 
+_INPUT_PROBE = """() => {
+  window.__fieldtrackInput = null;
+  document.addEventListener('input', () => {
+    if (window.__fieldtrackInput === null) window.__fieldtrackInput = performance.now();
+  }, {capture: true});
+}"""
+
+
 def slider_to_image_ms(page: Any, app: Any, frame: int, *, timeout_s: float = 10.0) -> float:
-    """Move the frame slider to ``frame`` in the page; milliseconds until the camera image
-    changed (page clock). Also waits until the server's state is at ``frame``."""
-    t0 = page.evaluate("() => performance.now()")
+    """Move the frame slider to ``frame`` in the page; milliseconds (page clock) from the
+    input event that changes the frame box (the page sends the value as it is typed) to the
+    camera image changing. The clock starts in the page, so Playwright's own click-and-type
+    round trips are not counted. Also waits until the server's state is at ``frame``."""
+    page.evaluate(_INPUT_PROBE)
     set_control_number(page, "frame", frame)
+    t0 = page.evaluate("() => window.__fieldtrackInput")
+    if t0 is None:
+        raise RuntimeError("typing the frame into its box raised no input event in the page")
     deadline = time.time() + timeout_s
     while time.time() < deadline:
         times = page.evaluate("() => window.__fieldtrackImages || []")
