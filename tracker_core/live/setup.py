@@ -31,15 +31,12 @@ from tracker_core.geometry.rig import CameraRig
 from tracker_core.recording.background import DEFAULT_PLATE_FRAMES, load_plate
 from tracker_core.recording.layout import IMAGE_EXTENSIONS, VIDEO_EXTENSIONS, natural_sorted
 from tracker_core.recording.meta import META_FILENAME, RecordingMeta, load_meta
-from tracker_core.recording.recording import rig_with_y_up_made_z_up
+from tracker_core.recording.recording import load_recording_rig
 from tracker_core.segmentation import PlateSegmenter
 from tracker_core.tracking.config import TrackerConfig
 from tracker_core.tracking.observe import Observer
 
 __all__ = ["LiveSetup", "live_observer", "load_live_setup", "recording_videos"]
-
-# recording.toml's up_axis -> load_calibration's flip_up (as load_recording maps it).
-_FLIP_UP: dict[str, bool | str] = {"z": False, "-z": True, "y": False, "auto": "auto"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,8 +114,6 @@ def load_live_setup(folder: str | Path, *, image_sizes: Mapping[str, tuple[int, 
     CalibrationError
         The calibration is malformed.
     """
-    from tracker_core.calibration import load_calibration  # lazily, like load_recording
-
     root = Path(folder).expanduser().resolve()
     if not root.is_dir():
         raise RecordingError(root, None, "folder not found",
@@ -128,9 +123,7 @@ def load_live_setup(folder: str | Path, *, image_sizes: Mapping[str, tuple[int, 
                              "calibration/ holding Calib.toml or another calibration format")
     meta_file = root / META_FILENAME
     meta = load_meta(meta_file) if meta_file.is_file() else RecordingMeta()
-    rig = load_calibration(root / "calibration", image_sizes=image_sizes, flip_up=_FLIP_UP[meta.up_axis])
-    if meta.up_axis == "y":
-        rig = rig_with_y_up_made_z_up(rig)
+    rig = load_recording_rig(root / "calibration", meta, image_sizes)
     paths = _plate_paths(root)
     extra = sorted(set(paths) - set(rig.names))
     if extra:

@@ -134,6 +134,17 @@ class Recording:
 _FLIP_UP: dict[str, bool | str] = {"z": False, "-z": True, "y": False, "auto": "auto"}
 
 
+def load_recording_rig(calibration: Path, meta: RecordingMeta,
+                       image_sizes: dict[str, tuple[int, int]] | None = None) -> CameraRig:
+    """A recording's calibrated cameras, world Z up: ``load_calibration`` of ``calibration``
+    with ``recording.toml``'s ``up_axis`` applied (``"y"`` rotated to Z up after loading).
+    Shared by :func:`load_recording` and the live setup (which reads no footage)."""
+    from tracker_core.calibration import load_calibration  # lazily: a sibling package
+
+    rig = load_calibration(calibration, image_sizes=image_sizes, flip_up=_FLIP_UP[meta.up_axis])
+    return rig_with_y_up_made_z_up(rig) if meta.up_axis == "y" else rig
+
+
 def rig_with_y_up_made_z_up(rig: CameraRig) -> CameraRig:
     """The rig in a world rotated +90 degrees about X, so that the old +Y (up) becomes +Z.
 
@@ -268,17 +279,13 @@ def load_recording(
     CalibrationError
         The calibration itself is malformed (from ``tracker_core.calibration``).
     """
-    from tracker_core.calibration import load_calibration  # lazily: a sibling package
-
     layout = find_layout(folder)
     meta = load_meta(layout.meta_file) if layout.meta_file is not None else RecordingMeta()
     _check_ground_truth(layout, meta)
     sources = _open_sources(layout, meta)
     try:
         sizes = {name: s.size for name, s in sources.items()}
-        rig = load_calibration(layout.calibration, image_sizes=sizes, flip_up=_FLIP_UP[meta.up_axis])
-        if meta.up_axis == "y":
-            rig = rig_with_y_up_made_z_up(rig)
+        rig = load_recording_rig(layout.calibration, meta, sizes)
         _check_cameras(layout, rig, sizes)
         stills = _probe_plates(layout, rig)
         frames = MultiViewFrames(
