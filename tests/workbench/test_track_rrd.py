@@ -211,14 +211,19 @@ def app(recording, tmp_path):
     rec.close()
 
 
-def test_save_rerun_logs_the_fit_iterations_of_replayed_frames(app, recording, tmp_path):
+def track_from_truth(app, recording, tmp_path, start: int, stop: int) -> None:
+    """Set the true pose of frame ``start`` by hand (a pose file) and track ``start..stop-1``."""
     truth = load_ground_truth_poses(recording / "ground_truth" / "poses.json", SK)
-    pose_file = tmp_path / "truth2.json"
-    save_poses_json(pose_file, SK, truth[2])
-    app.set_frame(2)
+    pose_file = tmp_path / f"truth{start}.json"
+    save_poses_json(pose_file, SK, truth[start])
+    app.set_frame(start)
     app.load_pose(str(pose_file))
-    assert app.track_range(2, 5)
+    assert app.track_range(start, stop)
     assert app.jobs.wait_idle(60)
+
+
+def test_save_rerun_logs_the_fit_iterations_of_replayed_frames(app, recording, tmp_path):
+    track_from_truth(app, recording, tmp_path, 2, 5)
     results = dict(app.state.results)
     assert sorted(results) == [2, 3, 4]
     path = tmp_path / "frames.rrd"
@@ -245,13 +250,7 @@ def test_save_rerun_logs_the_fit_iterations_of_replayed_frames(app, recording, t
 
 
 def test_replay_refuses_what_it_cannot_recreate(app, recording, tmp_path):
-    truth = load_ground_truth_poses(recording / "ground_truth" / "poses.json", SK)
-    pose_file = tmp_path / "truth1.json"
-    save_poses_json(pose_file, SK, truth[1])
-    app.set_frame(1)
-    app.load_pose(str(pose_file))
-    assert app.track_range(1, 4)
-    assert app.jobs.wait_idle(60)
+    track_from_truth(app, recording, tmp_path, 1, 4)
     results, config, dims = dict(app.state.results), app.state.config, list(app.state.dims)
     replayed = app.engine.replay(3, results, config, dims)
     assert replayed is not None and replayed.records

@@ -59,8 +59,7 @@ from tracker_core.errors import InputError
 from tracker_core.io import write_text_atomic
 from tracker_core.live.sources import LiveFrame, LiveFrames
 from tracker_core.tracking.config import TrackerConfig
-from tracker_core.tracking.girths import body_model, calibrate_girths
-from tracker_core.tracking.initialise import InitResult, initialise, model_dimensions
+from tracker_core.tracking.initialise import InitResult, initialise
 from tracker_core.tracking.locate import locate_people
 from tracker_core.tracking.observe import FrameObservation, Observer
 from tracker_core.tracking.outputs import OutputPaths, diagnostics_rows, write_outputs
@@ -69,7 +68,9 @@ from tracker_core.tracking.tracker import (
     TrackState,
     expected_masks,
     initial_state,
+    state_from_poses,
     track_step,
+    travel_headings,
 )
 
 __all__ = ["LIVE_COLUMNS", "LiveResult", "LiveSummary", "LiveTracker", "live_diagnostics",
@@ -314,20 +315,6 @@ class LiveTracker:
                                  "in the calibration")
 
     # ----- initialisation ---------------------------------------------------------------------
-    def _file_body(self, observation: FrameObservation, pose: Pose):
-        """Like :class:`~tracker_core.tracking.tracker.RecordingTracker`: the model of a person
-        given by pose, sized from their silhouette's height when the config gives none."""
-        bc, ic = self.config.body, self.config.init
-        head = math.nan
-        if not bc.dimensions_file and bc.height_m == 0:
-            try:
-                located = locate_people(observation.used_views, 1, hints=[pose.root_position],
-                                        min_component_fraction=ic.min_component_fraction)
-                head = located[0].head_top_z
-            except InputError:
-                pass
-        return body_model(self.skeleton, model_dimensions(self.skeleton, pose, head, self.config))
-
     def _look_ahead(self, frame: LiveFrame) -> LiveFrame | None:
         """The newest frame once every source is ``InitConfig.motion_frames`` past ``frame``
         (or has ended); None when stopped or out of frames."""
@@ -353,12 +340,8 @@ class LiveTracker:
         """
         cfg, sk, ic = self.config, self.skeleton, self.config.init
         if self.init_poses is not None:
-            poses = self.init_poses
-            bodies = tuple(self._file_body(obs, pose) for pose in poses)
-            if cfg.body.girth_rounds > 0 and not cfg.body.dimensions_file and obs.used_views:
-                bodies, poses, _, _ = calibrate_girths(sk, bodies, obs.observations(), poses, cfg)
-                return initial_state(sk, bodies, poses, frame=0, fitted=True, fps=self.source_fps), frame, obs
-            return initial_state(sk, bodies, poses, fps=self.source_fps), frame, obs
+            return (state_from_poses(sk, obs, self.init_poses, cfg, frame=0, fps=self.source_fps),
+                    frame, obs)
         try:
             located = locate_people(obs.used_views, self.n_persons,
                                     min_component_fraction=ic.min_component_fraction)
@@ -379,11 +362,7 @@ class LiveTracker:
                 then = None
             if then is not None:
                 secs = max(1, later.sequences[0] - frame.sequences[0]) / self.source_fps
-                headings = []
-                for a, b in zip(located, then):
-                    d = (b.centroid - a.centroid)[:2]
-                    fast = float(np.linalg.norm(d)) / secs >= ic.motion_min_speed_m_s
-                    headings.append(math.atan2(d[1], d[0]) if fast else None)
+                headings = travel_headings(located, then, secs, cfg)
                 frame, obs, located = later, later_obs, then
         self.init = initialise(sk, obs, self.n_persons, cfg, hints=[p.centroid for p in located],
                                heading_hints=headings)

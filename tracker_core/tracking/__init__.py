@@ -73,11 +73,14 @@ from tracker_core.tracking.tracker import (
     TrackState,
     divergence_reason,
     expected_masks,
+    file_body,
     initial_state,
     predict_pose,
     predict_poses,
     predicted_poses,
+    state_from_poses,
     track_step,
+    travel_headings,
 )
 
 __all__ = [
@@ -88,6 +91,7 @@ __all__ = [
     "ObserveConfig", "Observer", "OutputPaths", "PersonLocation", "PredictionConfig",
     "RecordingTracker", "TrackState", "Tracker", "TrackerConfig", "accuracy_report",
     "body_model", "calibrate_girths", "candidate_poses", "divergence_reason", "expected_masks",
+    "file_body", "state_from_poses", "travel_headings",
     "initial_state", "initialise", "joint_errors_mm", "learn_static_clutter",
     "load_tracker_config", "locate_people", "marker_tracks", "match_persons", "model_silhouette",
     "posture_pose", "poses_from_file", "predict_pose", "predict_poses", "predicted_poses",

@@ -395,6 +395,47 @@ class Tracker:
 
 # ----- a whole recording -------------------------------------------------------------------
 
+def travel_headings(first: Sequence, then: Sequence, seconds: float,
+                    config: TrackerConfig) -> list[float | None]:
+    """Direction of travel (yaw, radians) of each person located in ``first`` and, ``seconds``
+    later, in ``then`` (``PersonLocation`` each); None for a person slower than
+    ``init.motion_min_speed_m_s``."""
+    out: list[float | None] = []
+    for a, b in zip(first, then):
+        d = (b.centroid - a.centroid)[:2]
+        speed = float(np.linalg.norm(d)) / seconds
+        out.append(math.atan2(d[1], d[0]) if speed >= config.init.motion_min_speed_m_s else None)
+    return out
+
+
+def file_body(skeleton: Skeleton, observation: FrameObservation, pose: Pose,
+              config: TrackerConfig) -> BodyModel:
+    """The model of a person whose pose is given (``--init POSE.json``): sized from their
+    silhouettes' head top when the config gives neither a dimensions file nor a height."""
+    head = math.nan
+    if not config.body.dimensions_file and config.body.height_m == 0:
+        try:
+            located = locate_people(observation.used_views, 1, hints=[pose.root_position],
+                                    min_component_fraction=config.init.min_component_fraction)
+            head = located[0].head_top_z
+        except InputError:
+            pass
+    return body_model(skeleton, model_dimensions(skeleton, pose, head, config))
+
+
+def state_from_poses(skeleton: Skeleton, observation: FrameObservation, poses: Sequence[Pose],
+                     config: TrackerConfig, *, frame: int, fps: float) -> TrackState:
+    """The state to track from given poses on ``frame``: bodies sized by :func:`file_body`
+    and, when the config asks for it, girths calibrated (the poses then fitted to ``frame``)."""
+    poses = tuple(poses)
+    bodies = tuple(file_body(skeleton, observation, pose, config) for pose in poses)
+    if config.body.girth_rounds > 0 and not config.body.dimensions_file and observation.used_views:
+        bodies, poses, _, _ = calibrate_girths(skeleton, bodies, observation.observations(),
+                                               poses, config)
+        return initial_state(skeleton, bodies, poses, frame=frame, fitted=True, fps=fps)
+    return initial_state(skeleton, bodies, poses, fps=fps)
+
+
 def _travel_headings(skeleton: Skeleton, observer: Observer, recording, start: int, stop: int,
                      first: Sequence, config: TrackerConfig) -> list[float | None] | None:
     """Direction of travel of each located person over the first ``motion_frames`` frames."""
@@ -408,13 +449,7 @@ def _travel_headings(skeleton: Skeleton, observer: Observer, recording, start: i
                              min_component_fraction=ic.min_component_fraction)
     except InputError:
         return None
-    secs = (later - start) / recording.fps
-    out: list[float | None] = []
-    for a, b in zip(first, then):
-        d = (b.centroid - a.centroid)[:2]
-        speed = float(np.linalg.norm(d)) / secs
-        out.append(math.atan2(d[1], d[0]) if speed >= ic.motion_min_speed_m_s else None)
-    return out
+    return travel_headings(first, then, (later - start) / recording.fps, config)
 
 
 class RecordingTracker:
@@ -485,14 +520,8 @@ class RecordingTracker:
                 raise InputError("--init", None, f"{len(init_poses)} poses",
                                  f"at least {self.n_persons} (one per person)")
             poses = tuple(init_poses[: self.n_persons])
-            bodies = tuple(self._file_body(first, pose) for pose in poses)
-            if config.body.girth_rounds > 0 and not config.body.dimensions_file and first.used_views:
-                bodies, poses, _, _ = calibrate_girths(self.skeleton, bodies, first.observations(),
-                                                       poses, config)
-                self.state = initial_state(self.skeleton, bodies, poses, frame=self.start, fitted=True,
-                                           fps=recording.fps)
-            else:
-                self.state = initial_state(self.skeleton, bodies, poses, fps=recording.fps)
+            self.state = state_from_poses(self.skeleton, first, poses, config, frame=self.start,
+                                          fps=recording.fps)
         else:
             located = locate_people(first.used_views, self.n_persons,
                                     min_component_fraction=config.init.min_component_fraction)
@@ -505,18 +534,6 @@ class RecordingTracker:
                                        frame=self.start, fitted=True, fps=recording.fps)
         self.init_seconds = time.perf_counter() - t0
         self.bodies = self.state.bodies
-
-    def _file_body(self, observation: FrameObservation, pose: Pose) -> BodyModel:
-        bc = self.config.body
-        head = math.nan
-        if not bc.dimensions_file and bc.height_m == 0:
-            try:
-                located = locate_people(observation.used_views, 1, hints=[pose.root_position],
-                                        min_component_fraction=self.config.init.min_component_fraction)
-                head = located[0].head_top_z
-            except InputError:
-                pass
-        return body_model(self.skeleton, model_dimensions(self.skeleton, pose, head, self.config))
 
     def __len__(self) -> int:
         return self.stop - self.start
