@@ -106,8 +106,18 @@ def test_two_browsers_one_leaves_the_track_runs_on(app, context, page):
     second = page
     wait_until(lambda: len(app.server.get_clients()) == 2, what="two clients")
     app.set_frame(4)
-    click_button(first, "Track from here")            # started from the first browser
-    wait_until(lambda: app.jobs.busy != "", timeout_s=10, what="the track to start")
+    # Started from the first browser. On a loaded machine a click made while the fresh page
+    # is still syncing its GUI can be lost: click again only when nothing has started.
+    for _ in range(3):
+        click_button(first, "Track from here")
+        try:
+            wait_until(lambda: app.jobs.busy != "", timeout_s=10, what="the track to start")
+            break
+        except AssertionError:
+            if app.state.results:
+                raise
+    else:
+        raise AssertionError("three clicks on 'Track from here' started no track")
     first.close()                                      # ... which then leaves
     wait_until(lambda: len(app.server.get_clients()) == 1, what="one client left")
     assert app.jobs.wait_idle(120)
