@@ -146,11 +146,13 @@ def test_markedly_faster_than_the_full_grid():
     fmm_cfg, c2f_cfg = FieldConfig(backend="fmm"), FieldConfig(backend="coarse_to_fine")
 
     def best(cfg, n):
+        # This process's CPU time, which other jobs on a shared machine do not inflate (wall
+        # time did: a loaded CI run measured 1.9x instead of the benchmark's 8x).
         times = []
         for _ in range(n):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             compute_distance_field(phi, cfg)
-            times.append(time.perf_counter() - t0)
+            times.append(time.process_time() - t0)
         return min(times)
 
     a = compute_distance_field(phi, c2f_cfg)
@@ -158,7 +160,7 @@ def test_markedly_faster_than_the_full_grid():
     assert field_difference_in_band(a, b)[1] < 0.5
     # The benchmark (benchmarks/field_backends.py) measures about 5x; a loaded test
     # machine still has to show a clear gain.
-    assert best(fmm_cfg, 2) > 2.5 * best(c2f_cfg, 5)
+    assert best(fmm_cfg, 3) > 2.5 * best(c2f_cfg, 5)
 
 
 def test_errors():
