@@ -45,6 +45,13 @@ direction closer to y than to x), else for the depth."""
 _TORSO_AXIS = {"torso_width": 1, "torso_depth": 0}
 """Torso group -> the body axis (x forward, y left) its contour points are observed along."""
 
+_SLOT_REACH_M = 0.25
+"""How far out along a contour point's outward normal the model's own outline is looked for,
+metres at the point's depth (:func:`_faces_own_model`)."""
+
+_MIN_SAMPLES = 20
+"""Fewest contour points that measure a girth group."""
+
 _HALF = {"chest_width", "chest_depth", "waist_width", "waist_depth", "pelvis_width", "pelvis_depth"}
 
 
@@ -62,6 +69,13 @@ def girth_offsets(skeleton: Skeleton, bodies: Sequence[BodyModel], observations:
     the silhouette (``T < 0``) says the surface is that far further out. Pose errors move one
     side of a limb in and the other out, so they largely cancel in the median; a girth error
     moves both sides the same way.
+
+    A point whose outward normal runs into the person's own projected model within
+    ``_SLOT_REACH_M`` (the torso edge between a hanging arm and the body, the inner edge of a
+    leg) does not measure its surface: clothes close such slots in the image (a sleeve
+    touching the shirt, trouser legs touching), so the silhouette's edge beyond them belongs
+    to the arm or the other leg. Counting those points made the torso as wide as torso and
+    arms together (1.6 to 1.8 times the clothed actor's breadth).
 
     Returns
     -------
@@ -82,6 +96,7 @@ def girth_offsets(skeleton: Skeleton, bodies: Sequence[BodyModel], observations:
         metres = -cam.forces.T[keep] * cam.contour.depth[keep] / obs.camera.fx
         links, persons = cam.contour.link[keep], cam.contour.person[keep]
         seen_along = cam.forces.direction_3d[keep]
+        open_side = ~_faces_own_model(cam.contour, keep, obs.camera.fx)
         for link, groups in link_group.items():
             sel = links == link
             for p in range(len(bodies)):
@@ -91,19 +106,46 @@ def girth_offsets(skeleton: Skeleton, bodies: Sequence[BodyModel], observations:
                 for group in groups:
                     pick = both
                     if group in _TORSO_AXIS:
-                        along = np.abs(seen_along[both] @ body_axes[p][:, :2])  # (n, 2): |x|, |y|
-                        mine = along[:, _TORSO_AXIS[group]] >= along[:, 1 - _TORSO_AXIS[group]]
+                        both = both & open_side
+                        along = np.abs(seen_along[both] @ body_axes[p])  # (n, 3): |x|, |y|, |z|
+                        mine = along.argmax(axis=1) == _TORSO_AXIS[group]
                         pick = np.flatnonzero(both)[mine]
                     samples[p][group].append(metres[pick])
     out = []
-    for per in samples:
+    for per, body in zip(samples, bodies):
         offsets = {}
         for group, chunks in per.items():
             values = np.concatenate(chunks) if chunks else np.zeros(0)
-            if values.size >= 20:
+            if values.size >= _MIN_SAMPLES:
                 offsets[group] = float(np.median(values))
+        if "torso_width" not in offsets and "torso_depth" in offsets:
+            # breadth unseen (arms beside the torso in every view): clothes thicken the
+            # torso alike both ways, so it takes the depth's factor
+            r_w = _group_radius(body.dims, GIRTH_GROUPS["torso_width"][1])
+            r_d = _group_radius(body.dims, GIRTH_GROUPS["torso_depth"][1])
+            offsets["torso_width"] = offsets["torso_depth"] * r_w / r_d
         out.append(offsets)
     return out
+
+
+def _faces_own_model(contour, keep: np.ndarray, fx: float) -> np.ndarray:
+    """(M,) bool over the kept points: the outward normal meets the point's own person's
+    projected model within ``_SLOT_REACH_M`` (sampled every pixel from 2 px out)."""
+    pixels, normal = contour.pixels[keep], contour.normal_2d[keep]
+    person, depth = contour.person[keep], contour.depth[keep]
+    masks = contour.person_masks
+    h, w = masks.shape[1:]
+    reach = np.clip(_SLOT_REACH_M * fx / np.maximum(depth, 1e-6), 2.0, 200.0)  # px
+    steps = np.arange(2.0, float(reach.max()) + 1.0) if len(reach) else np.zeros(0)
+    if not len(steps):
+        return np.zeros(len(pixels), dtype=bool)
+    at = pixels[:, None, :] + steps[None, :, None] * normal[:, None, :]  # (M, S, 2)
+    u = np.rint(at[..., 0]).astype(np.intp)
+    v = np.rint(at[..., 1]).astype(np.intp)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h) & (steps[None, :] <= reach[:, None])
+    hit = np.zeros(u.shape, dtype=bool)
+    hit[inside] = masks[np.broadcast_to(person[:, None], u.shape)[inside], v[inside], u[inside]]
+    return hit.any(axis=1)
 
 
 def scaled_girths(dims: BodyDimensions, offsets: dict[str, float], *, low: float = 0.7,
