@@ -106,3 +106,19 @@ def test_bench_table_marks_targets():
     assert bench.target_mm(bench.MOTIONS[0], 4) == (30.0, True)
     assert bench.target_mm(bench.MOTIONS[-1], 4) == (40.0, False)
     assert bench.target_mm(bench.MOTIONS[0], 1) == (None, False)
+
+
+def test_bench_variants_report_the_median_and_every_variant():
+    walk = bench.MOTIONS[0]
+    assert walk.with_variant(0).clip_name == "bench-walk" and walk.with_variant(0).clip_seed == walk.seed
+    assert walk.with_variant(2).clip_name == "bench-walk-v2" and walk.with_variant(2).clip_seed == walk.seed + 2000
+    rows = [bench.CaseResult("walk", 4, 150, mean, 2 * mean, lost, 0, 1.0, 30.0, True, variant=k)
+            for k, (mean, lost) in enumerate([(40.0, 3), (20.0, 0), (25.0, 0)])]
+    rows += [bench.CaseResult("sit", 4, 150, mean, 1.5 * mean, 0, 0, 1.0, 30.0, True, variant=k)
+             for k, mean in enumerate([20.0, 28.0, 10.0])]
+    table = bench.format_variant_table(rows).splitlines()
+    walk_row, sit_row = table[2].split(), table[3].split()
+    # median of 40, 20, 25 is 25 mm (under 30) but 3 frames were lost: missed
+    assert walk_row[:4] == ["walk", "4", "3", "25.0"] and walk_row[4] == "50.0" and walk_row[5] == "3"
+    assert "MISSED" in walk_row and walk_row[-3:] == ["40", "20", "25"]
+    assert sit_row[:4] == ["sit", "4", "3", "20.0"] and "ok" in sit_row and sit_row[-3:] == ["20", "28", "10"]

@@ -10,6 +10,12 @@ joint error over the 15 markers, its 95th percentile and the lost frames (mean e
 ``../shared/data/uu-sitting`` footage (skipped when absent) and prints, per camera, the IoU of
 the projected model with the segmented silhouette.
 
+``--seeds K`` renders every clip K times with other seeds (other actors, paths and
+proportions; variant 0 is the standard clip) and prints, per clip and camera count, the
+median over the variants with each variant's mean: tracks are chaotic (a small change can
+move one clip by tens of mm either way), so comparing two settings on one variant each
+says little. ``--cameras`` limits the camera counts.
+
 The logic lives here rather than in ``benchmarks/`` because the command must work from an
 installed package, which ships ``tracker_core`` and ``workbench`` only. The subcommand
 structure leaves room for ``bench speed``.
@@ -69,6 +75,19 @@ class Motion:
     spec: str
     seed: int
     persons: int = 1
+    variant: int = 0
+    """0: the standard clip; k > 0: the same motion rendered with seed ``seed + 1000 k``."""
+
+    def with_variant(self, k: int) -> "Motion":
+        return replace(self, variant=k)
+
+    @property
+    def clip_seed(self) -> int:
+        return self.seed + 1000 * self.variant
+
+    @property
+    def clip_name(self) -> str:
+        return f"bench-{self.name}" + (f"-v{self.variant}" if self.variant else "")
 
 
 MOTIONS = (
@@ -89,7 +108,7 @@ def target_mm(motion: Motion, n_cameras: int) -> tuple[float | None, bool]:
 
 def synth_config(motion: Motion, n_frames: int) -> SynthConfig:
     return SynthConfig(motion=motion.spec, n_cameras=4, width=640, height=480, n_frames=n_frames,
-                       fps=30.0, seed=motion.seed, name=f"bench-{motion.name}")
+                       fps=30.0, seed=motion.clip_seed, name=motion.clip_name)
 
 
 @dataclass(frozen=True)
@@ -105,6 +124,7 @@ class CaseResult:
     target: float | None
     no_lost: bool
     note: str = ""
+    variant: int = 0
 
     @property
     def passed(self) -> bool | None:
@@ -129,7 +149,7 @@ def run_case(recording_path: str, motion: Motion, n_cameras: int, config: Tracke
     except FieldtrackError as exc:
         target, no_lost = target_mm(motion, n_cameras)
         return CaseResult(motion.name, n_cameras, 0, math.nan, math.nan, 0, 0, 0.0, target,
-                          no_lost, note=f"failed: {exc}")
+                          no_lost, note=f"failed: {exc}", variant=motion.variant)
 
 
 def _run_case(recording_path: str, motion: Motion, n_cameras: int, config: TrackerConfig,
@@ -146,13 +166,13 @@ def _run_case(recording_path: str, motion: Motion, n_cameras: int, config: Track
     truth = [read_trc(p).positions_in_world[: len(results)] for p in rec.ground_truth_trc]
     report = accuracy_report(tracks, truth)
     if out:
-        write_outputs(Path(out) / f"{motion.name}-{n_cameras}cam", skeleton=DEFAULT_SKELETON,
+        write_outputs(Path(out) / f"{motion.clip_name[6:]}-{n_cameras}cam", skeleton=DEFAULT_SKELETON,
                       dims=dims, results=results, fps=rec.fps, camera_names=rec.rig.names,
                       config=cfg)
     rec.close()
     return CaseResult(motion.name, n_cameras, len(results), report.mean_mm, report.p95_mm,
                       report.lost_frames, sum(r.reinitialised for r in results),
-                      time.perf_counter() - t0, target, no_lost)
+                      time.perf_counter() - t0, target, no_lost, variant=motion.variant)
 
 
 @dataclass(frozen=True)
@@ -237,6 +257,35 @@ def format_table(rows: list[CaseResult]) -> str:
     return "\n".join([line(head), line(["-" * w for w in widths]), *(line(b) for b in body), *notes])
 
 
+def format_variant_table(rows: list[CaseResult]) -> str:
+    """One line per clip and camera count: the median over the variants of the mean and p95
+    error, the lost frames of all variants, and each variant's mean (variant order)."""
+    groups: dict[tuple[str, int], list[CaseResult]] = {}
+    for r in rows:
+        groups.setdefault((r.motion, r.n_cameras), []).append(r)
+    head = ["motion", "cams", "variants", "median mean mm", "median p95 mm", "lost", "target", "result",
+            "mean mm per variant"]
+    body = []
+    for (motion, cams), rs in groups.items():
+        rs = sorted(rs, key=lambda r: r.variant)
+        means = [r.mean_mm for r in rs]
+        finite = [m for m in means if math.isfinite(m)]
+        med = float(np.median(finite)) if len(finite) == len(means) and finite else math.nan
+        p95 = [r.p95_mm for r in rs if math.isfinite(r.p95_mm)]
+        target = rs[0].target
+        t = "reported" if target is None else (f"<= {target:g}" + (", 0 lost" if rs[0].no_lost else ""))
+        lost = sum(r.lost for r in rs)
+        ok = None if target is None or not math.isfinite(med) else (
+            med <= target and (not rs[0].no_lost or lost == 0))
+        body.append([motion, str(cams) if cams else "-", str(len(rs)), _fmt(med),
+                     _fmt(float(np.median(p95)) if p95 else math.nan), str(lost), t,
+                     {None: "", True: "ok", False: "MISSED"}[ok],
+                     " ".join(_fmt(m, 0) for m in means)])
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    return "\n".join([line(head), line(["-" * w for w in widths]), *(line(b) for b in body)])
+
+
 def format_iou(res: IouResult) -> str:
     names = list(res.clean)
     head = ["uu-sitting", *names]
@@ -260,7 +309,9 @@ def run_accuracy(args: argparse.Namespace) -> int:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    motions = [m for m in MOTIONS if not args.only or m.name in args.only]
+    camera_counts = tuple(sorted(set(args.cameras))) if args.cameras else CAMERA_COUNTS
+    motions = [m.with_variant(k) for m in MOTIONS if not args.only or m.name in args.only
+               for k in range(args.seeds)]
     rows: list[CaseResult] = []
     runnable = []
     for m in motions:
@@ -270,25 +321,25 @@ def run_accuracy(args: argparse.Namespace) -> int:
         else:
             runnable.append(m)
     print(f"bench accuracy: {len(runnable)} synthetic clips, {n_frames} of {CLIP_FRAMES} frames at 640x480, "
-          f"cameras {', '.join(map(str, CAMERA_COUNTS))}, {jobs} process(es)", file=sys.stderr)
+          f"cameras {', '.join(map(str, camera_counts))}, {jobs} process(es)", file=sys.stderr)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        paths = dict(zip((m.name for m in runnable), pool.map(_ensure, runnable)))
+        paths = dict(zip((m.clip_name for m in runnable), pool.map(_ensure, runnable)))
         print(f"  recordings ready after {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-        cases = [(m, n) for m in runnable for n in sorted(CAMERA_COUNTS, reverse=True)]
-        futures = [pool.submit(run_case, paths[m.name], m, n, config, out, n_frames) for m, n in cases]
+        cases = [(m, n) for m in runnable for n in sorted(camera_counts, reverse=True)]
+        futures = [pool.submit(run_case, paths[m.clip_name], m, n, config, out, n_frames) for m, n in cases]
         uu = None
         if not args.no_real and UU_SITTING.is_dir():
             uu = pool.submit(run_uu_sitting, UU_QUICK_FRAMES if args.quick else UU_FULL_FRAMES,
                              config, out)
         for f in futures:
             r = f.result()
-            print(f"  {r.motion} with {r.n_cameras} camera(s): {_fmt(r.mean_mm)} mm "
+            print(f"  {r.motion}{f' (variant {r.variant})' if r.variant else ''} with {r.n_cameras} camera(s): {_fmt(r.mean_mm)} mm "
                   f"({r.seconds:.0f} s)", file=sys.stderr)
             rows.append(r)
         uu_result = uu.result() if uu is not None else None
     order = {m.name: i for i, m in enumerate(MOTIONS)}
-    rows.sort(key=lambda r: (order.get(r.motion, 99), r.n_cameras))
-    table = format_table(rows)
+    rows.sort(key=lambda r: (order.get(r.motion, 99), r.n_cameras, r.variant))
+    table = format_table(rows) if args.seeds == 1 else format_variant_table(rows)
     text = [table, ""]
     if isinstance(uu_result, str):
         text.append(f"uu-sitting: {uu_result}")
@@ -304,6 +355,13 @@ def run_accuracy(args: argparse.Namespace) -> int:
     if args.out:
         (args.out / "accuracy.txt").write_text(report + "\n", encoding="utf-8")
     return 0
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text}")
+    return value
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -322,6 +380,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     acc.add_argument("--only", nargs="+", default=None, metavar="MOTION",
                      help=f"only these clips ({', '.join(m.name for m in MOTIONS)})")
     acc.add_argument("--no-real", action="store_true", help="skip the uu-sitting footage")
+    acc.add_argument("--cameras", type=int, nargs="+", default=None, choices=CAMERA_COUNTS,
+                     help="only these camera counts (default: 1 2 4)")
+    acc.add_argument("--seeds", type=_positive_int, default=1, metavar="K",
+                     help="render every clip K times with other seeds and report the median "
+                          "over them (default 1: the standard clips)")
     acc.set_defaults(run=run_accuracy)
     from workbench.commands.bench_speed import add_speed_parser
 
