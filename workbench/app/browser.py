@@ -9,13 +9,15 @@ and resolves no host but 127.0.0.1, so it can reach nothing but the workbench.
 - :func:`open_workbench` loads the page and waits for "Connected" and the controls;
 - :func:`set_control_number` types a value into a control's number box (a slider's too),
   as a user would;
-- :func:`slider_to_image_ms` measures, in the page's own clock, the time from moving the
-  frame slider to the camera image changing: browser -> server -> redraw -> browser.
+- :func:`slider_timings` measures, in the page's own clock, the time from moving the frame
+  slider to the camera image changing, being on screen, and the 3D scene being drawn:
+  browser -> server -> redraw -> browser; :func:`slider_to_image_ms` returns the image's.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import tempfile
 import time
 from pathlib import Path
@@ -31,6 +33,7 @@ __all__ = [
     "launch_chromium",
     "open_workbench",
     "set_control_number",
+    "slider_timings",
     "slider_to_image_ms",
 ]
 
@@ -41,20 +44,61 @@ CHROMIUM_ARGS = (
     "--no-first-run", "--disable-quic", "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
 )
 
-# Records when any <img> gets a new src (viser's GUI image swaps blob URLs), in page time.
+# Records when any <img> gets a new src (viser's GUI image swaps blob URLs), in page time,
+# and when that image is on screen: loaded, then the end of the next frame's main-thread work
+# (the frame that paints it; a task posted from requestAnimationFrame runs after that frame's
+# paint and commit, which on software WebGL includes reading the 3D canvas back; the
+# compositor rasterises and draws it a few ms later).
 _IMAGE_PROBE = """() => {
   if (window.__fieldtrackImages) return;
   window.__fieldtrackImages = [];
+  window.__fieldtrackPainted = [];
+  const seen = (img) => {
+    const now = performance.now();
+    window.__fieldtrackImages.push(now);
+    img.addEventListener('load', () => requestAnimationFrame(() => {
+      const ch = new MessageChannel();
+      ch.port1.onmessage = () => window.__fieldtrackPainted.push([now, performance.now()]);
+      ch.port2.postMessage(null);
+    }), {once: true});
+  };
   new MutationObserver((records) => {
     for (const r of records) {
       const t = r.target;
-      if (t.tagName === 'IMG' && t.src.startsWith('blob:') && t.width > 64)
-        window.__fieldtrackImages.push(performance.now());
+      if (t.tagName === 'IMG' && t.src.startsWith('blob:') && t.width > 64) seen(t);
       for (const n of r.addedNodes || [])
-        if (n.tagName === 'IMG' && n.src.startsWith('blob:')) window.__fieldtrackImages.push(performance.now());
+        if (n.tagName === 'IMG' && n.src.startsWith('blob:')) seen(n);
     }
   }).observe(document.body, {subtree: true, childList: true, attributes: true, attributeFilter: ['src']});
 }"""
+
+# Installed before the page's scripts: wraps Worker to see the batches viser's websocket worker
+# hands to the page (arrival time, message count, whether they touch the 3D scene) and when
+# the frame that applies a scene batch has been drawn (r3f drains its queue in that frame).
+_BATCH_PROBE = """(() => {
+  const batches = window.__fieldtrackBatches = [];
+  const drawn = window.__fieldtrackSceneDrawn = [];
+  const Original = window.Worker;
+  if (!Original) return;
+  function Wrapped(url, options) {
+    const w = new Original(url, options);
+    w.addEventListener('message', (e) => {
+      const d = e.data;
+      if (!d || d.type !== 'message_batch') return;
+      const now = performance.now();
+      const scene = d.messages.some((m) => !/^(Gui|SetGuiPanel|Notification|RemoveNotification)/.test(m.type));
+      batches.push([now, d.messages.length, scene]);
+      if (scene) requestAnimationFrame(() => {
+        const ch = new MessageChannel();
+        ch.port1.onmessage = () => drawn.push([now, performance.now()]);
+        ch.port2.postMessage(null);
+      });
+    });
+    return w;
+  }
+  Wrapped.prototype = Original.prototype;
+  window.Worker = Wrapped;
+})();"""
 
 
 def chromium_available() -> bool:
@@ -82,6 +126,7 @@ def launch_chromium(*, viewport: tuple[int, int] = (1600, 1000)) -> Iterator[Any
 def open_workbench(context: Any, url: str, *, timeout_s: float = 60.0) -> Any:
     """A new page on the workbench at ``url``, connected, with its controls shown."""
     page = context.new_page()
+    page.add_init_script(_BATCH_PROBE)
     page.goto(url)
     page.get_by_text("Connected").wait_for(timeout=timeout_s * 1e3)
     page.get_by_role("button", name="Step one iteration").wait_for(timeout=timeout_s * 1e3)
@@ -130,19 +175,33 @@ def click_button(page: Any, name: str) -> None:
     page.get_by_role("button", name=name, exact=True).click()
 
 
+# Resets the time of the next input event (one listener, however often it is called).
 _INPUT_PROBE = """() => {
   window.__fieldtrackInput = null;
+  if (window.__fieldtrackInputListening) return;
+  window.__fieldtrackInputListening = true;
   document.addEventListener('input', () => {
     if (window.__fieldtrackInput === null) window.__fieldtrackInput = performance.now();
   }, {capture: true});
 }"""
 
 
-def slider_to_image_ms(page: Any, app: Any, frame: int, *, timeout_s: float = 10.0) -> float:
-    """Move the frame slider to ``frame`` in the page; milliseconds (page clock) from the
-    input event that changes the frame box (the page sends the value as it is typed) to the
-    camera image changing. The clock starts in the page, so Playwright's own click-and-type
-    round trips are not counted. Also waits until the server's state is at ``frame``."""
+def slider_timings(page: Any, app: Any, frame: int, *, scene: bool = False,
+                   timeout_s: float = 10.0) -> dict[str, Any]:
+    """Move the frame slider to ``frame`` in the page and time what follows, in milliseconds
+    of the page clock from the input event that changes the frame box (the page sends the
+    value as it is typed; Playwright's own click-and-type round trips are not counted):
+
+    - ``image``: the camera image's ``src`` changed (React committed the new picture);
+    - ``shown``: that image is on screen (loaded, and the next frame's paint and commit done);
+    - ``scene``: the first frame that applied a 3D-scene batch of messages has been drawn
+      (NaN if none came, or :func:`open_workbench` did not install the batch probe);
+    - ``batches``: ``(ms, messages, touches the scene)`` per batch the page got from the server;
+    - ``input``: the input event's page time (``performance.now()``), to relate server clocks.
+
+    Waits until the image is shown, the server's state is at ``frame`` and, when a scene batch
+    came (with ``scene``: until one came), its frame is drawn.
+    """
     page.evaluate(_INPUT_PROBE)
     set_control_number(page, "frame", frame)
     t0 = page.evaluate("() => window.__fieldtrackInput")
@@ -150,9 +209,23 @@ def slider_to_image_ms(page: Any, app: Any, frame: int, *, timeout_s: float = 10
         raise RuntimeError("typing the frame into its box raised no input event in the page")
     deadline = time.time() + timeout_s
     while time.time() < deadline:
-        times = page.evaluate("() => window.__fieldtrackImages || []")
-        later = [t for t in times if t > t0]
-        if later and app.state.frame == frame:
-            return float(later[0] - t0)
+        got = page.evaluate("() => [window.__fieldtrackImages || [], window.__fieldtrackPainted || [],"
+                            " window.__fieldtrackBatches || [], window.__fieldtrackSceneDrawn || []]")
+        images = [t for t in got[0] if t > t0]
+        shown = [p for s, p in got[1] if s > t0]
+        batches = [(b[0] - t0, int(b[1]), bool(b[2])) for b in got[2] if b[0] > t0]
+        drawn = [p - t0 for s, p in got[3] if s > t0]
+        scene_pending = (scene or any(b[2] for b in batches)) and not drawn
+        if images and shown and app.state.frame == frame and not scene_pending:
+            return {"image": float(images[0] - t0), "shown": float(shown[0] - t0),
+                    "scene": float(drawn[0]) if drawn else math.nan, "batches": batches,
+                    "input": float(t0)}
         time.sleep(0.01)
-    raise TimeoutError(f"the camera image did not change within {timeout_s} s of moving to frame {frame}")
+    raise TimeoutError(f"the camera image was not shown within {timeout_s} s of moving to frame {frame}")
+
+
+def slider_to_image_ms(page: Any, app: Any, frame: int, *, timeout_s: float = 10.0) -> float:
+    """Move the frame slider to ``frame`` in the page; milliseconds (page clock) from the
+    input event that changes the frame box to the new camera image being on screen
+    (``shown`` of :func:`slider_timings`). Also waits until the server's state is at ``frame``."""
+    return slider_timings(page, app, frame, timeout_s=timeout_s)["shown"]

@@ -5,6 +5,8 @@
 ``with server.atomic():``, so moving to another frame sends vertex and image updates, never a
 new scene. Scene tree (world frame: metres, Z up, floor z = 0)::
 
+    /lights/hemisphere           fill light (with viser's default lights, no shadows; see
+                                 :func:`configure_lighting`)
     /floor                       grid on z = 0
     /cameras/<cam>               frustum at world_from_camera, showing the camera's picture
     /persons/P<k>/mesh           body surface, one colour per person
@@ -31,7 +33,8 @@ from tracker_core.geometry.rig import CameraRig
 from workbench.app.posing import MARKER_BONES, bone_segments, wxyz_from_matrix
 from workbench.app.render import GHOST_COLOUR, person_colour
 
-__all__ = ["SceneHandles", "build_scene", "place_gizmos", "update_frustums", "update_ghosts",
+__all__ = ["SceneHandles", "build_scene", "configure_lighting", "place_gizmos", "update_frustums",
+           "update_ghosts",
            "update_persons"]
 
 _HIDDEN_SEGMENTS = np.zeros((1, 2, 3), np.float32)
@@ -58,6 +61,22 @@ def _grid_extent(rig: CameraRig) -> float:
     return float(max(4.0, 2.0 * math.ceil(np.abs(centres).max() + 1.0)))
 
 
+def configure_lighting(scene: viser.SceneApi) -> None:
+    """Light the scene cheaply: viser's default directional lights without shadows, and a
+    hemisphere light instead of its default image-based (environment map) lighting.
+
+    The browser draws the 3D view with WebGL, which on a machine without a GPU is software
+    (SwiftShader) and draws every frame on the CPU. There the defaults -- cascaded shadow maps
+    of the main light and environment-map lighting of every lit surface -- make up most of
+    a frame's cost (the body mesh lit by the environment map alone several times the cost of
+    the rest of the scene); the body reads as well with a hemisphere light.
+    """
+    scene.configure_default_lights(enabled=True, cast_shadow=False)
+    scene.configure_environment_map(None)
+    scene.add_light_hemisphere("/lights/hemisphere", sky_color=(255, 255, 255),
+                               ground_color=(120, 120, 130), intensity=1.2, position=(0.0, 0.0, 1.0))
+
+
 def build_scene(server: viser.ViserServer, rig: CameraRig, *, n_persons: int, faces: np.ndarray,
                 n_vertices: int, n_ghosts: int, thumbnail: Sequence[np.ndarray]) -> SceneHandles:
     """Add the scene (module docstring) and return its handles.
@@ -78,6 +97,7 @@ def build_scene(server: viser.ViserServer, rig: CameraRig, *, n_persons: int, fa
     """
     scene = server.scene
     scene.set_up_direction("+z")
+    configure_lighting(scene)
     extent = _grid_extent(rig)
     floor = scene.add_grid("/floor", width=extent, height=extent, plane="xy", cell_size=0.5,
                            section_size=1.0, position=(0.0, 0.0, 0.0))
@@ -95,7 +115,8 @@ def build_scene(server: viser.ViserServer, rig: CameraRig, *, n_persons: int, fa
     for p in range(n_persons):
         colour = person_colour(p)
         meshes.append(scene.add_mesh_simple(f"/persons/P{p + 1}/mesh", zeros, np.asarray(faces),
-                                            color=colour, opacity=0.85, visible=False))
+                                            color=colour, opacity=0.85, cast_shadow=False,
+                                            receive_shadow=False, visible=False))
         skeletons.append(scene.add_line_segments(
             f"/persons/P{p + 1}/skeleton", np.zeros((len(MARKER_BONES), 2, 3), np.float32),
             colour, thickness=0.015, visible=False))

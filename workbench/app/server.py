@@ -7,7 +7,8 @@
   methods here, which change the :class:`~workbench.app.state.WorkbenchState` under one lock
   and mark what changed;
 - one loop thread advances playback and, when something changed, redraws only that part
-  inside ``with server.atomic():`` (:meth:`WorkbenchServer.redraw`, timed);
+  inside ``with server.atomic():`` (:meth:`WorkbenchServer.redraw`, timed; a new frame's
+  large camera view goes out first, in a flush of its own);
 - a :class:`~workbench.app.worker.JobRunner` tracks, fits, steps and exports in the
   background, and a :class:`~workbench.app.worker.LatestRequest` thread computes the
   observation (silhouette, contour, field) of the frame being looked at, so the UI never
@@ -91,15 +92,21 @@ class WorkbenchServer(_actions.ActionsMixin):
     jpeg_quality : int, keyword-only
     cache_bytes : int, keyword-only
         Memory for downsized frames.
+    scene_gap_s : float, keyword-only
+        Seconds from sending a new frame's large camera view to sending its 3D scene, when not
+        playing (:meth:`redraw`): time for the page to show the view before it draws the 3D
+        frame. 0 sends the scene as soon as it is ready.
     """
 
     def __init__(self, recording, *, track_dir: str | Path | None = None, host: str = "127.0.0.1",
                  port: int = 8080, config: TrackerConfig | None = None, display_width: int = 480,
-                 frustum_width: int = 192, jpeg_quality: int = 80, cache_bytes: int = 768 * 2**20) -> None:
+                 frustum_width: int = 192, jpeg_quality: int = 80, cache_bytes: int = 768 * 2**20,
+                 scene_gap_s: float = 0.03) -> None:
         self.recording = recording
         self.skeleton = DEFAULT_SKELETON
         self.track_dir = Path(track_dir) if track_dir is not None else None
         self.frustum_width = int(frustum_width)
+        self.scene_gap_s = max(0.0, float(scene_gap_s))
         self.jpeg_quality = int(jpeg_quality)
         loaded = load_track(self.track_dir, self.skeleton) if self.track_dir and has_track(self.track_dir) else None
         cfg = (loaded.config if loaded and loaded.config else None) or config or TrackerConfig()
@@ -255,23 +262,43 @@ class WorkbenchServer(_actions.ActionsMixin):
 
         ``changes`` (kinds of :data:`~workbench.app.state.CHANGE_KINDS`, default all) limits
         the work: a status change alone does not touch images or meshes.
+
+        A new frame goes out in two flushes, each inside ``with server.atomic():``: first the
+        large camera view (with the view controls), then -- ``scene_gap_s`` after it unless
+        playing -- the 3D scene (frustum images, bodies, gizmos), the plot and the status.
+        viser's page applies a batch of GUI messages at once but holds a batch that touches
+        the 3D scene until its next WebGL frame, which in software WebGL (no GPU) takes tens
+        of milliseconds of the page's main thread; sent together, the large view appeared only
+        after that frame (and the one after). Sent first, it is composed before the other
+        cameras' pictures, and the gap lets the page paint it before the 3D frame starts.
+        Each flush also skips viser's send window (up to 1/60 s waiting for more messages).
         """
         t0 = time.perf_counter()
         changes = set(changes) if changes is not None else {"frame", "track", "config", "pose", "status"}
         snap = self._snapshot()
         draw_frame = bool(changes & {"frame", "config"})
         if draw_frame:
-            pictures, bodies = self._pictures(snap)
+            layers = self._layers(snap)
+            shown = self.recording.rig.names.index(snap["camera"])
+            pictures: list[np.ndarray | None] = [None] * len(self.recording.rig)
+            pictures[shown] = self._compose(snap, layers, shown)
+            with self.server.atomic(), self.gui.sync():
+                self.gui.camera_image.image = pictures[shown]
+                self._sync_view_controls(snap)
+            self.server.flush()
+            sent = time.perf_counter()
+            for c in range(len(pictures)):
+                if pictures[c] is None:
+                    pictures[c] = self._compose(snap, layers, c)
+            thumbs = thumbnails(pictures, self.frustum_width)
+            if not snap["playing"]:
+                time.sleep(max(0.0, self.scene_gap_s - (time.perf_counter() - sent)))
         with self.server.atomic(), self.gui.sync():
             if draw_frame:
-                big = pictures[self.recording.rig.names.index(snap["camera"])]
-                self.gui.camera_image.image = big
-                update_frustums(self.scene, dict(zip(self.recording.rig.names,
-                                                     thumbnails(pictures, self.frustum_width))))
-                update_persons(self.scene, *bodies, show_mesh=snap["show_mesh"])
+                update_frustums(self.scene, dict(zip(self.recording.rig.names, thumbs)))
+                update_persons(self.scene, layers["vertices"], layers["markers"], show_mesh=snap["show_mesh"])
                 update_ghosts(self.scene, self._ghost_markers(snap["frame"]), visible=snap["show_gt"])
                 self._place_gizmos(snap)
-                self._sync_view_controls(snap)
             if changes & {"frame", "track"}:
                 self._draw_plot(snap)
             if "config" in changes:
@@ -280,12 +307,14 @@ class WorkbenchServer(_actions.ActionsMixin):
             if "pose" in changes:
                 self._sync_pose_controls(snap)
             self._draw_status(snap)
+        self.server.flush()
         secs = time.perf_counter() - t0
         if draw_frame:
             self.redraw_secs.append(secs)
         return secs
 
-    def _pictures(self, snap: dict[str, Any]) -> tuple[list[np.ndarray], tuple[list, list]]:
+    def _layers(self, snap: dict[str, Any]) -> dict[str, Any]:
+        """What every camera's picture of the snapshot's frame needs (and the bodies)."""
         frame, config, poses, dims = snap["frame"], snap["config"], snap["poses"], snap["dims"]
         images, scales = self.frames.get(frame)
         obs = self.engine.cached_observation(frame, config)
@@ -301,23 +330,26 @@ class WorkbenchServer(_actions.ActionsMixin):
                 vertices[p] = body.mesh.vertices(kin)
                 markers[p] = kin.markers
         ghosts = self._ghost_markers(frame) if snap["show_gt"] else []
-        pictures = []
-        for c, cam in enumerate(self.recording.rig):
-            contour = forces = None
-            if poses is not None:
-                contour, forces = self.engine.model_overlay(c, config, dims, poses,
-                                                            obs if needs_obs else None)
-            layers = CameraLayers(
-                image=images[c], scale=scales[c],
-                view=next((v for v in obs.views if v.name == cam.name), None) if obs is not None else None,
-                contour=contour, forces=forces,
-                markers_px=[project_markers(cam, m) for m in markers if m is not None],
-                ghost_markers_px=[project_markers(cam, g) for g in ghosts if g is not None],
-                pending=needs_obs and obs is None)
-            pictures.append(compose_camera(layers, snap["view"], name=cam.name, frame=frame,
-                                           show_forces=snap["show_forces"], show_ghost=snap["show_gt"],
-                                           clip_px=config.fit.max_distance_px))
-        return pictures, (vertices, markers)
+        return dict(images=images, scales=scales, obs=obs, needs_obs=needs_obs, vertices=vertices,
+                    markers=markers, ghosts=ghosts)
+
+    def _compose(self, snap: dict[str, Any], layers: dict[str, Any], c: int) -> np.ndarray:
+        """Camera ``c``'s picture (:func:`~workbench.app.render.compose_camera`)."""
+        cam, config, poses, obs = self.recording.rig[c], snap["config"], snap["poses"], layers["obs"]
+        contour = forces = None
+        if poses is not None:
+            contour, forces = self.engine.model_overlay(c, config, snap["dims"], poses,
+                                                        obs if layers["needs_obs"] else None)
+        camera_layers = CameraLayers(
+            image=layers["images"][c], scale=layers["scales"][c],
+            view=next((v for v in obs.views if v.name == cam.name), None) if obs is not None else None,
+            contour=contour, forces=forces,
+            markers_px=[project_markers(cam, m) for m in layers["markers"] if m is not None],
+            ghost_markers_px=[project_markers(cam, g) for g in layers["ghosts"] if g is not None],
+            pending=layers["needs_obs"] and obs is None)
+        return compose_camera(camera_layers, snap["view"], name=cam.name, frame=snap["frame"],
+                              show_forces=snap["show_forces"], show_ghost=snap["show_gt"],
+                              clip_px=config.fit.max_distance_px)
 
     def _ghost_markers(self, frame: int) -> list[np.ndarray | None]:
         return [gt.get(frame) for gt in self.ground_truth]

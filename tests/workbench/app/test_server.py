@@ -220,3 +220,57 @@ def test_redraw_after_a_frame_change_is_fast(app, truth, tmp_path):
             changes = app.state.take_changes()
         times.append(app.redraw(changes))
     assert statistics.median(times) < 0.1
+
+
+def test_a_new_frame_sends_the_camera_view_first_then_the_3d_scene(app, truth, tmp_path):
+    load_truth(app, truth, 0, tmp_path)
+    settle(app)
+    cam = app.recording.rig.names[0]
+    flushes = []
+    flush = app.server.flush
+
+    def recording_flush():
+        flushes.append((time.perf_counter(), app.gui.camera_image.image.copy(),
+                        app.scene.frustums[cam].image.copy()))
+        flush()
+
+    app.server.flush = recording_flush
+    app.scene_gap_s = 0.2
+    for playing, frame in ((False, 5), (True, 7)):
+        view, frustum = app.gui.camera_image.image.copy(), app.scene.frustums[cam].image.copy()
+        app.state.playing = playing
+        app.set_frame(frame)
+        flushes.clear()
+        settle(app)
+        assert len(flushes) == 2
+        (t1, view1, frustum1), (t2, _, frustum2) = flushes
+        assert not np.array_equal(view1, view)          # the large view went out first,
+        assert np.array_equal(frustum1, frustum)        # before the 3D scene changed
+        assert not np.array_equal(frustum2, frustum)
+        # The page gets the pause to show the view, except in playback.
+        assert (t2 - t1 >= 0.2) if not playing else (t2 - t1 < 0.2)
+    app.state.playing = False
+    flushes.clear()
+    app._report("a status alone")                       # no new frame: one flush
+    assert settle(app) == {"status"} and len(flushes) == 1
+
+
+def test_the_scene_is_lit_without_shadows_or_environment_map():
+    from workbench.app.scene import configure_lighting
+
+    calls = []
+
+    class Scene:
+        def configure_default_lights(self, **kwargs):
+            calls.append(("default lights", kwargs))
+
+        def configure_environment_map(self, hdri, **kwargs):
+            calls.append(("environment map", hdri))
+
+        def add_light_hemisphere(self, name, **kwargs):
+            calls.append(("hemisphere", name))
+
+    configure_lighting(Scene())
+    assert ("default lights", {"enabled": True, "cast_shadow": False}) in calls
+    assert ("environment map", None) in calls
+    assert ("hemisphere", "/lights/hemisphere") in calls
