@@ -64,7 +64,7 @@ __all__ = [
 ]
 
 _BACKGROUNDS = ("auto", "plate", "adaptive")
-_POSTURES = ("standing", "sitting")
+_POSTURES = ("standing", "sitting", "stride_right", "stride_left")
 
 
 def _check(source: str, ok: bool, name: str, value: object, expected: str) -> None:
@@ -245,8 +245,10 @@ class InitConfig:
     Attributes
     ----------
     postures : tuple of str
-        Candidate postures, among ``"standing"`` (rest pose, feet on the floor) and
-        ``"sitting"`` (hips and knees flexed ~90 degrees, hands on the knees).
+        Candidate postures, among ``"standing"`` (rest pose, feet on the floor),
+        ``"sitting"`` (hips and knees flexed ~90 degrees, hands on the knees) and
+        ``"stride_right"`` / ``"stride_left"`` (mid-stride, that leg forward by
+        ``stride_hip_pitch``, the other back, the arms swinging against the legs).
     yaw_candidates : int
         Facing directions tried per posture, evenly spaced over the full turn.
     candidate_iterations : int
@@ -257,6 +259,8 @@ class InitConfig:
     sitting_hip_flexion, sitting_knee_flexion : float
         The sitting candidate's hip pitch and knee flexion, radians (positive hip pitch
         swings the thigh forward in this skeleton: a seated hip is at about +90 degrees).
+    stride_hip_pitch : float
+        Hip pitch of the stride candidates' forward leg (the back leg: minus this), radians.
     motion_frames : int
         The silhouette centroids of the frame this many frames after the first are
         triangulated too, to find each person's direction of travel; 0 disables it.
@@ -278,6 +282,7 @@ class InitConfig:
     refine_iterations: int = 40
     sitting_hip_flexion: float = 1.5
     sitting_knee_flexion: float = 1.5
+    stride_hip_pitch: float = 0.35
     motion_frames: int = 8
     motion_min_speed_m_s: float = 0.6
     motion_spread_rad: float = 0.4
@@ -293,7 +298,7 @@ class InitConfig:
             value = getattr(self, name)
             _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= low,
                    name, value, f"an integer >= {low}")
-        for name in ("sitting_hip_flexion", "sitting_knee_flexion", "motion_min_speed_m_s",
+        for name in ("sitting_hip_flexion", "sitting_knee_flexion", "stride_hip_pitch", "motion_min_speed_m_s",
                      "motion_spread_rad", "min_component_fraction"):
             value = getattr(self, name)
             _check(s, _is_number(value) and value >= 0, name, value, "a number >= 0")

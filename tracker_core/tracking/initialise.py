@@ -76,7 +76,9 @@ def posture_pose(skeleton: Skeleton, posture: str, config: TrackerConfig) -> Pos
     ``"standing"``: upright, arms out by 0.1 rad, elbows bent 0.15 rad. ``"sitting"``: hip
     flexion ``InitConfig.sitting_hip_flexion`` (positive flexion swings the thigh forward,
     the skeleton's convention), knee flexion ``sitting_knee_flexion``, the upper arms forward
-    and the elbows bent so that the hands rest near the knees.
+    and the elbows bent so that the hands rest near the knees. ``"stride_right"`` /
+    ``"stride_left"``: that hip forward by ``InitConfig.stride_hip_pitch``, the other back
+    with its knee bent 0.3 rad, each arm swung half as far against its leg.
     """
     pose = Pose.rest(skeleton)
     values = {f"{s}_shoulder_roll": 0.1 for s in "rl"}
@@ -87,6 +89,11 @@ def posture_pose(skeleton: Skeleton, posture: str, config: TrackerConfig) -> Pos
         values.update({f"{s}_knee_flexion": ic.sitting_knee_flexion for s in "rl"})
         values.update({f"{s}_shoulder_pitch": 0.55 for s in "rl"})
         values.update({f"{s}_elbow_flexion": 0.9 for s in "rl"})
+    elif posture in ("stride_right", "stride_left"):
+        front, back = ("r", "l") if posture == "stride_right" else ("l", "r")
+        a = config.init.stride_hip_pitch
+        values.update({f"{front}_hip_pitch": a, f"{back}_hip_pitch": -a, f"{back}_knee_flexion": 0.3,
+                       f"{front}_shoulder_pitch": -0.5 * a, f"{back}_shoulder_pitch": 0.5 * a})
     elif posture != "standing":
         raise InputError("init.postures", None, f"unknown posture {posture!r}",
                          "'standing' or 'sitting'")

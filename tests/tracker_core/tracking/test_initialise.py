@@ -10,6 +10,7 @@ import pytest
 
 from tracker_core.body import DEFAULT_SKELETON as SK
 from tracker_core.body import BodyDimensions, Pose, forward_kinematics, save_poses_json
+from tracker_core.body.dimensions import load_dimensions
 from tracker_core.errors import BodyModelError, InputError
 from tracker_core.geometry.rotation import matrix_from_rotvec
 from tracker_core.recording import load_recording
@@ -74,11 +75,30 @@ def test_postures_and_their_implied_statures():
     assert implied_height(SK, "standing", 1.75, config) == pytest.approx(1.75, rel=0.02)
     # Seated, the head top is lower: the same head height means a taller person.
     assert implied_height(SK, "sitting", 1.3, config) > 1.6
-    assert plausible_postures(SK, 1.78, config) == ("standing",)
+    assert plausible_postures(SK, 1.78, config) == ("standing", "stride_right", "stride_left")
     assert plausible_postures(SK, 1.30, config) == ("sitting",)
     assert plausible_postures(SK, math.nan, config) == config.init.postures
     with pytest.raises(InputError, match="unknown posture"):
         posture_pose(SK, "kneeling", config)
+
+
+def test_stride_postures_put_that_foot_forward_and_mirror_each_other():
+    config = TrackerConfig()
+    dims = BodyDimensions.from_height(1.75)
+    a = config.init.stride_hip_pitch
+    ankles = {}
+    for posture in ("stride_right", "stride_left"):
+        kin = forward_kinematics(SK, dims, posture_pose(SK, posture, config).with_root(position=(0, 0, 1.0)))
+        ankles[posture] = {s: kin.joint_positions[SK.joint_index(f"{s}_ankle")] for s in "rl"}
+    right, left = ankles["stride_right"], ankles["stride_left"]
+    # The forward leg is straight: its ankle is a leg length times sin(a) ahead (body +x).
+    leg = dims.thigh_length + dims.shank_length
+    assert right["r"][0] == pytest.approx(leg * math.sin(a), rel=0.02)
+    assert right["l"][0] < -0.8 * leg * math.sin(a)
+    # Mirror images: the same x, z with left and right exchanged, y negated.
+    for s, o in (("r", "l"), ("l", "r")):
+        np.testing.assert_allclose(right[s][[0, 2]], left[o][[0, 2]], atol=1e-9)
+        assert right[s][1] == pytest.approx(-left[o][1], abs=1e-9)
 
 
 def test_candidate_yaws_follow_the_direction_of_travel():
@@ -116,7 +136,7 @@ def test_initialisation_finds_root_posture_and_heading(walk):
     heading = math.atan2(*matrix_from_rotvec(gt.root_rotvec)[[1, 0], 0])
     result = initialise(SK, obs, 1, TrackerConfig(), heading_hints=[heading])
     pose = result.poses[0]
-    assert result.postures == ("standing",)
+    assert result.postures[0] in ("standing", "stride_right", "stride_left")  # not sitting
     assert np.linalg.norm(pose.root_position - gt.root_position) < 0.10
     facing = matrix_from_rotvec(pose.root_rotvec)[:, 0]
     assert math.degrees(math.acos(np.clip(facing @ matrix_from_rotvec(gt.root_rotvec)[:, 0], -1, 1))) < 30
@@ -124,6 +144,26 @@ def test_initialisation_finds_root_posture_and_heading(walk):
     assert result.bodies[0].dims.thigh_radius > BodyDimensions.from_height(
         result.bodies[0].dims.height).thigh_radius * 1.1
     assert np.isfinite(result.residual_px)
+
+
+@pytest.mark.slow
+def test_a_walker_caught_mid_stride_starts_with_both_feet_in_place(walk):
+    """Frame 0 of the two-view walk is mid-stride (feet ~0.5 m apart); from the standing
+    candidate alone the fit left the front leg bent back, its ankle 0.5 m off. The stride
+    candidates start near the truth, which the ground truth checks."""
+    rec, observer, truth = walk
+    obs = observer.observe(0, rec.frames.frame(0))
+    gt = truth[0][0]
+    heading = math.atan2(*matrix_from_rotvec(gt.root_rotvec)[[1, 0], 0])
+    result = initialise(SK, obs, 1, TrackerConfig(), heading_hints=[heading])
+    gt_dims = load_dimensions(rec.root / "ground_truth" / "dimensions.toml")
+    true_joints = forward_kinematics(SK, gt_dims, gt).joint_positions
+    joints = forward_kinematics(SK, result.bodies[0].dims, result.poses[0]).joint_positions
+    for name in ("r_ankle", "l_ankle", "r_knee", "l_knee"):
+        j = SK.joint_index(name)
+        assert np.linalg.norm(joints[j] - true_joints[j]) < 0.10, name
+    feet = true_joints[[SK.joint_index("r_ankle"), SK.joint_index("l_ankle")]]
+    assert np.linalg.norm(feet[0] - feet[1]) > 0.3  # the clip does start mid-stride
 
 
 def test_nobody_in_view_is_a_clear_error(walk):
