@@ -195,7 +195,7 @@ def phi_from_mask(mask: np.ndarray, *, smooth_px: float = 1.0) -> np.ndarray:
     m = mask.astype(np.float32)
     if smooth_px > 0:
         m = cv2.GaussianBlur(m, (0, 0), smooth_px, borderType=cv2.BORDER_REPLICATE)
-    return 0.5 - m.astype(np.float64)
+    return np.subtract(0.5, m, dtype=np.float64)  # = 0.5 - float64(m), one pass
 
 
 def contour_from_silhouette(mask: np.ndarray, config: ContourConfig = ContourConfig()) -> Contour:

@@ -31,7 +31,7 @@ from tracker_core.errors import InputError
 from tracker_core.field.coarse_to_fine import march_coarse_to_fine
 from tracker_core.field.config import FieldConfig
 from tracker_core.field.edt import signed_edt_of_inside
-from tracker_core.field.fmm import check_phi, has_zero_level, march
+from tracker_core.field.fmm import check_phi_range, march
 
 __all__ = [
     "DistanceField",
@@ -230,9 +230,9 @@ def compute_distance_field(phi: np.ndarray, config: FieldConfig = FieldConfig())
     DistanceField
         :meth:`DistanceField.empty` when ``phi`` has no zero level (nobody in view).
     """
-    phi = check_phi(phi, source="compute_distance_field")
+    phi, lo, hi = check_phi_range(phi, source="compute_distance_field")
     inside = phi < 0
-    if not has_zero_level(phi) or (config.backend == "edt" and (not inside.any() or inside.all())):
+    if not lo <= 0.0 <= hi or (config.backend == "edt" and (not inside.any() or inside.all())):
         return DistanceField.empty(phi.shape, inside=bool(inside.all()))
     if config.backend == "fmm":
         T64, _ = march(phi, dx=1.0, order=config.fmm_order, narrow_px=0.0)

@@ -23,7 +23,7 @@ import skfmm
 
 from tracker_core.errors import InputError
 
-__all__ = ["signed_distance", "march", "has_zero_level", "check_phi"]
+__all__ = ["signed_distance", "march", "has_zero_level", "check_phi", "check_phi_range"]
 
 
 def check_phi(phi: np.ndarray, *, source: str) -> np.ndarray:
@@ -45,6 +45,24 @@ def check_phi(phi: np.ndarray, *, source: str) -> np.ndarray:
     if not np.isfinite(phi).all():
         raise InputError(source, "phi", "contains NaN or infinity", "finite values")
     return phi
+
+
+def check_phi_range(phi: np.ndarray, *, source: str) -> tuple[np.ndarray, float, float]:
+    """:func:`check_phi`, also returning ``min(phi)`` and ``max(phi)``.
+
+    The finiteness test reads the extremes (NaN propagates through both, an infinity is one
+    of them), so the array is scanned twice instead of three times.
+    """
+    phi = np.asarray(phi)
+    if phi.ndim != 2 or phi.shape[0] < 2 or phi.shape[1] < 2:
+        raise InputError(source, "phi", f"shape {phi.shape}", "(H, W) with H, W >= 2")
+    if not (np.issubdtype(phi.dtype, np.floating) or np.issubdtype(phi.dtype, np.integer)):
+        raise InputError(source, "phi", f"dtype {phi.dtype}", "a real (float) dtype")
+    phi = np.ascontiguousarray(phi, dtype=np.float64)
+    lo, hi = float(phi.min()), float(phi.max())
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise InputError(source, "phi", "contains NaN or infinity", "finite values")
+    return phi, lo, hi
 
 
 def has_zero_level(phi: np.ndarray) -> bool:

@@ -119,6 +119,32 @@ def _dilated(masks: np.ndarray, radius_px: float) -> np.ndarray:
     return np.stack([cv2.dilate(m.view(np.uint8), kernel).view(bool) for m in masks])
 
 
+def _lookup_dilated(masks: np.ndarray, pixels: np.ndarray, radius_px: float) -> np.ndarray:
+    """``_lookup(_dilated(masks, radius_px), pixels)`` without dilating whole images.
+
+    Each mask is dilated inside its bounding box grown by the radius only: outside it the
+    dilated mask is 0, and inside it the crop's dilation is the whole image's (the pixels
+    around the crop are 0). (P, N) bool, False off the image.
+    """
+    r = int(np.ceil(radius_px))
+    if r <= 0:
+        return _lookup(masks, pixels)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    _, h, w = masks.shape
+    q = np.rint(pixels)
+    u, v = q[:, 0], q[:, 1]
+    out = np.zeros((masks.shape[0], len(pixels)), dtype=bool)
+    for m, o in zip(masks, out):
+        x, y, bw, bh = cv2.boundingRect(m.view(np.uint8))
+        if bw == 0 or bh == 0:
+            continue
+        y0, y1, x0, x1 = max(0, y - r), min(h, y + bh + r), max(0, x - r), min(w, x + bw + r)
+        near = cv2.dilate(np.ascontiguousarray(m[y0:y1, x0:x1]).view(np.uint8), kernel)
+        sel = np.flatnonzero((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
+        o[sel] = near[v[sel].astype(np.intp) - y0, u[sel].astype(np.intp) - x0].view(bool)
+    return out
+
+
 def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, *,
                    max_distance_px: float = 40.0, person_margin_px: float = 3.0) -> ContourForces:
     """The forces of Eq. 3-4 on every point of ``contour``, in 2D and back-projected.
@@ -158,8 +184,8 @@ def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, 
         in_other = (_lookup(contour.person_masks, p) & others).any(axis=0)
         # The image-contour point each is pulled to is p - T unit (before the clip).
         target = p - T[:, None] * unit
-        near = _dilated(contour.person_masks, person_margin_px)
-        onto_other = (_lookup(near, target) & others).any(axis=0) & (T != 0)
+        near = _lookup_dilated(contour.person_masks, target, person_margin_px)
+        onto_other = (near & others).any(axis=0) & (T != 0)
         far = np.abs(T) > max_distance_px
         kept &= ~(in_other | onto_other | far)
     unit = np.where(kept[:, None], unit, 0.0)

@@ -46,7 +46,7 @@ from tracker_core.body.mesh import BodyMesh
 from tracker_core.errors import InputError
 from tracker_core.geometry.camera import Camera
 
-__all__ = ["MeshTopology", "PosedMesh", "ModelContour", "project_model_contour"]
+__all__ = ["MeshTopology", "PosedMesh", "ModelContour", "project_model_contour", "project_model_mask"]
 
 NEAR_M = 0.05
 """Faces with a vertex closer to a camera than this (metres along its axis) are not used."""
@@ -81,6 +81,7 @@ class MeshTopology:
     vertex_order: np.ndarray
     component_bounds: np.ndarray
     face_link_runs: tuple = field(init=False, repr=False)
+    _columns: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         fl = np.asarray(self.mesh.face_link)
@@ -90,6 +91,13 @@ class MeshTopology:
             stops = np.r_[starts[1:], fl.size]
             runs = tuple((int(fl[a]), int(a), int(b)) for a, b in zip(starts, stops))
         object.__setattr__(self, "face_link_runs", runs)
+        # Contiguous columns of the per-edge tables (gathers with them skip a strided copy).
+        ef, edges, opp = self.mesh.edge_faces, self.mesh.edges, self.edge_opposite
+        columns = tuple(np.ascontiguousarray(a) for a in
+                        (ef[:, 0], ef[:, 1], edges[:, 0], edges[:, 1], opp[:, 0], opp[:, 1]))
+        for a in columns:
+            a.setflags(write=False)
+        object.__setattr__(self, "_columns", columns)
 
     @classmethod
     def from_mesh(cls, mesh: BodyMesh) -> MeshTopology:
@@ -201,47 +209,53 @@ def _fill_components(mask: np.ndarray, topology: MeshTopology, uv: np.ndarray,
     order, bounds = topology.vertex_order, topology.component_bounds
     pts = np.round(np.clip(uv[order], -limit, limit) * (1 << _SHIFT)).astype(np.int32)
     in_front = depth[order] >= NEAR_M
-    for k in range(len(bounds) - 1):  # a handful of convex capsules per person
-        lo, hi = bounds[k], bounds[k + 1]
-        if hi > lo and in_front[lo:hi].all():
-            hull = cv2.convexHull(pts[lo:hi])
-            cv2.fillConvexPoly(mask, hull, 1, lineType=cv2.LINE_8, shift=_SHIFT)
+    starts, stops = bounds[:-1], bounds[1:]
+    filled = stops > starts
+    if filled.any():
+        # all(in_front) per component, in one call (reduceat of an empty run is ill-defined,
+        # hence the filled mask).
+        whole = np.zeros(len(starts), dtype=bool)
+        whole[filled] = np.logical_and.reduceat(in_front, starts[filled])
+        for lo, hi in zip(starts[whole].tolist(), stops[whole].tolist()):  # a handful of capsules
+            cv2.fillConvexPoly(mask, cv2.convexHull(pts[lo:hi]), 1, lineType=cv2.LINE_8,
+                               shift=_SHIFT)
 
 
 def _person_contour(camera: Camera, centre: np.ndarray, body: PosedMesh, spacing: float):
     """Contour samples of one person (before the visibility test), and its projection."""
     topo = body.topology
     mesh = topo.mesh
+    ef0, ef1, ev0, ev1, op0, op1 = topo._columns
     verts = body.vertices_in_world
     uv, depth = camera.project_with_depth(verts)
-    faces = mesh.faces
     facing = body.face_offsets - body.face_normals_in_world @ centre
     front = facing < 0.0
-    ef = mesh.edge_faces
-    f0_front = front[ef[:, 0]]
-    e_idx = np.flatnonzero(f0_front != front[ef[:, 1]])
-    edges = mesh.edges[e_idx]
-    keep = (depth[edges] >= NEAR_M).all(axis=1)
-    e_idx, edges = e_idx[keep], edges[keep]
-    a2, b2 = uv[edges[:, 0]], uv[edges[:, 1]]
-    d = b2 - a2
+    f0_front = front[ef0]
+    e_idx = np.flatnonzero(f0_front != front[ef1])
+    near = depth >= NEAR_M
+    e0, e1 = ev0[e_idx], ev1[e_idx]
+    keep = near[e0] & near[e1]
+    e_idx, e0, e1 = e_idx[keep], e0[keep], e1[keep]
+    a2 = uv[e0]
+    d = uv[e1] - a2
     length = np.hypot(d[:, 0], d[:, 1])
     # Outward normal: perpendicular to the edge, away from both faces' opposite vertices
     # (at an occluding contour both faces project onto the model's inner side).
-    opp = topo.edge_opposite[e_idx]
-    inner = (uv[opp[:, 0]] - a2) + (uv[opp[:, 1]] - a2)
-    normal = np.stack([d[:, 1], -d[:, 0]], axis=1)
+    inner = (uv[op0[e_idx]] - a2) + (uv[op1[e_idx]] - a2)
+    normal = np.empty_like(d)
+    normal[:, 0] = d[:, 1]
+    normal[:, 1] = -d[:, 0]
     side = np.einsum("ij,ij->i", normal, inner)
     ok = (length > 1e-9) & (np.abs(side) > 1e-12)
     normal = normal * (-np.sign(side) / np.where(ok, length, 1.0))[:, None]
-    e_idx, edges, length, normal = e_idx[ok], edges[ok], length[ok], normal[ok]
-    front_face = np.where(f0_front[e_idx], ef[e_idx, 0], ef[e_idx, 1])
+    e_idx, e0, e1, length, normal = e_idx[ok], e0[ok], e1[ok], length[ok], normal[ok]
+    front_face = np.where(f0_front[e_idx], ef0[e_idx], ef1[e_idx])
 
     n_per = np.maximum(1, np.ceil(length / spacing)).astype(np.intp)
     which = np.repeat(np.arange(len(e_idx)), n_per)
     k = np.arange(which.size) - np.repeat(np.cumsum(n_per) - n_per, n_per)
     t = ((k + 0.5) / n_per[which])[:, None]
-    a3, b3 = verts[edges[which, 0]], verts[edges[which, 1]]
+    a3, b3 = verts[e0[which]], verts[e1[which]]
     points = a3 + t * (b3 - a3)
     face = front_face[which]
     return points, face, mesh.face_link[face], normal[which], uv, depth
@@ -279,8 +293,13 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
                                                                 sample_spacing_px)
         _fill_components(masks[p], body.topology, uv, depth, limit)
         parts.append((points, face, link, normal, np.full(len(face), p, dtype=np.intp)))
-    person_masks = masks.astype(bool)
-    union = person_masks.any(axis=0) if len(bodies) else np.zeros((h, w), dtype=bool)
+    person_masks = masks.view(bool)  # filled with 1 on 0: already 0/1
+    if len(bodies) == 1:
+        union = person_masks[0]
+    elif len(bodies):
+        union = np.logical_or.reduce(person_masks, axis=0)
+    else:
+        union = np.zeros((h, w), dtype=bool)
     if parts:
         points, face, link, normal, person = (np.concatenate(x) for x in zip(*parts))
     else:
@@ -301,3 +320,18 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
         face=face[keep].astype(np.intp), link=link[keep].astype(np.intp),
         person=person[keep], normal_2d=normal[keep], mask=union, person_masks=person_masks,
     )
+
+
+def project_model_mask(camera: Camera, bodies: Sequence[PosedMesh]) -> np.ndarray:
+    """The union of every person's projected model in ``camera``, (H, W) bool.
+
+    The same array as ``project_model_contour(camera, bodies).mask`` (a new, writeable
+    one), without the contour search: for callers that only want the mask.
+    """
+    h, w = camera.height, camera.width
+    mask = np.zeros((h, w), dtype=np.uint8)
+    limit = 8.0 * max(h, w)
+    for body in bodies:
+        uv, depth = camera.project_with_depth(body.vertices_in_world)
+        _fill_components(mask, body.topology, uv, depth, limit)
+    return mask.view(bool)

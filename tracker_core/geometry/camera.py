@@ -60,6 +60,8 @@ class Camera:
     camera_from_world: np.ndarray
     fisheye: bool = False
     _rvec: np.ndarray = field(init=False, repr=False)
+    _has_distortion: bool = field(init=False, repr=False)
+    _K_inv: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         K = np.array(self.K, dtype=np.float64)
@@ -88,6 +90,11 @@ class Camera:
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
         object.__setattr__(self, "_rvec", rotvec_from_matrix(pose[:3, :3]))
+        # Cached: K and dist are frozen (read-only arrays of a frozen dataclass).
+        object.__setattr__(self, "_has_distortion", bool(np.any(dist != 0.0)))
+        K_inv = np.linalg.inv(K)
+        K_inv.setflags(write=False)
+        object.__setattr__(self, "_K_inv", K_inv)
 
     # ----- named constructors -------------------------------------------------------------
     @classmethod
@@ -200,7 +207,7 @@ class Camera:
 
     @property
     def has_distortion(self) -> bool:
-        return bool(np.any(self.dist != 0.0))
+        return self._has_distortion
 
     # ----- forward map -----------------------------------------------------------------------
     def world_to_camera(self, points_in_world: np.ndarray) -> np.ndarray:
@@ -241,7 +248,7 @@ class Camera:
         if self.fisheye:
             return cv2.fisheye.undistortPoints(uv.reshape(-1, 1, 2), self.K, self.dist).reshape(-1, 2)
         if not self.has_distortion:
-            Kinv = np.linalg.inv(self.K)
+            Kinv = self._K_inv
             return uv @ Kinv[:2, :2].T + Kinv[:2, 2]
         return cv2.undistortPoints(
             uv.reshape(-1, 1, 2), self.K, self.dist, R=None, P=None, criteria=_UNDISTORT_CRITERIA

@@ -144,10 +144,14 @@ def check_mask(mask: np.ndarray, *, source: str, field: str = "mask",
     return mask
 
 
-def _as_float(image: np.ndarray, median_px: int) -> np.ndarray:
+def _filtered(image: np.ndarray, median_px: int) -> np.ndarray:
     if median_px >= 3:
-        image = cv2.medianBlur(np.ascontiguousarray(image), median_px)
-    return image.astype(np.float32)
+        return cv2.medianBlur(np.ascontiguousarray(image), median_px)
+    return np.ascontiguousarray(image)
+
+
+def _as_float(image: np.ndarray, median_px: int) -> np.ndarray:
+    return _filtered(image, median_px).astype(np.float32)
 
 
 def colour_foreground(image_f: np.ndarray, plate_f: np.ndarray, plate_norm2: np.ndarray,
@@ -198,6 +202,34 @@ def _colour_foreground(image_f: np.ndarray, plate_f: np.ndarray, plate_inv_norm2
     return colour
 
 
+def _colour_foreground_u8(image: np.ndarray, plate: np.ndarray, plate_inv_norm2: np.ndarray,
+                          plate_norm: np.ndarray, config: SegmentationConfig) -> np.ndarray:
+    """:func:`_colour_foreground` of uint8 (filtered) image and plate, with fewer passes.
+
+    The same float32 operations on the same values, so the same mask: the products of
+    8-bit channels and their sums (below 2^24) are exact in float32 however they are
+    formed, and the rest is done in place.
+    """
+    dot = cv2.transform(cv2.multiply(image, plate, dtype=cv2.CV_32F), _SUM3)
+    image_norm2 = cv2.transform(cv2.multiply(image, image, dtype=cv2.CV_32F), _SUM3)
+    alpha = dot * plate_inv_norm2
+    cd2 = alpha * dot
+    np.subtract(image_norm2, cd2, out=cd2)
+    threshold = image_norm2
+    threshold *= np.float32(config.chroma_threshold) ** 2
+    np.maximum(threshold, np.float32(config.chroma_floor) ** 2, out=threshold)
+    colour = cd2 > threshold
+    off = np.subtract(alpha, 1.0, out=dot)
+    off *= plate_norm  # brightness change along the plate colour, 8-bit units
+    test = alpha < config.shadow_min_ratio
+    test &= off < -config.noise_floor
+    colour |= test
+    test = alpha > config.highlight_max_ratio
+    test &= off > config.noise_floor
+    colour |= test
+    return colour
+
+
 def _ellipse(diameter_px: int) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (diameter_px, diameter_px))
 
@@ -228,7 +260,23 @@ def clean_mask(raw: np.ndarray, config: SegmentationConfig) -> np.ndarray:
     # touching the box's edge joins the outer background (not an enclosed hole), so the
     # result is the whole-image one.
     y0, y1, x0, x1 = box
-    out[y0:y1, x0:x1] = _clean_box(raw[y0:y1, x0:x1], raw.size, config)
+    m = raw[y0:y1, x0:x1].view(np.uint8)
+    if config.open_px > 1:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _ellipse(config.open_px))
+    # Raw foreground is speckled all over the image (sensor noise, compression), so the box
+    # is usually most of it; the opening removes the speckles. The rest (closing, holes,
+    # components) only needs the opened foreground's box grown by more than the closing
+    # reaches: by the same argument, the result is the one over the whole box. The sub-box
+    # starts an even number of pixels into the box, so connected-component labelling (which
+    # scans 2 x 2 blocks) numbers the components in the same order.
+    sub = _foreground_box(m, config.close_px + 2)
+    if sub is None:
+        return out
+    sy0, sy1, sx0, sx1 = sub
+    sy0 -= sy0 % 2
+    sx0 -= sx0 % 2
+    out[y0 + sy0:y0 + sy1, x0 + sx0:x0 + sx1] = _clean_opened(
+        m[sy0:sy1, sx0:sx1].copy(), raw.size, config)
     return out
 
 
@@ -248,26 +296,47 @@ def _clean_box(raw: np.ndarray, area: int, config: SegmentationConfig) -> np.nda
     m = raw.astype(np.uint8)
     if config.open_px > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _ellipse(config.open_px))
+    return _clean_opened(m, area, config)
+
+
+def _clean_opened(m: np.ndarray, area: int, config: SegmentationConfig) -> np.ndarray:
+    """:func:`_clean_box` after the opening: closing, hole filling, components (``m`` uint8 0/1)."""
     if config.close_px > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _ellipse(config.close_px))
     if config.max_hole_area_fraction > 0 and m.any():
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(1 - m, connectivity=4)
-        h, w = m.shape
-        x, y, bw, bh, a = (stats[:, i] for i in range(5))
-        enclosed = (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h)
-        small = enclosed & (a < config.max_hole_area_fraction * area)
-        small[0] = False  # label 0 is the foreground itself
-        if small.any():
-            m[small[labels]] = 1
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        _fill_small_holes(m, config.max_hole_area_fraction * area)
+    h, w = m.shape
+    # Labels and statistics do not depend on the label type; 16-bit labels are faster when
+    # they cannot overflow (at most one 8-connected component per 2 x 2 block).
+    ltype = cv2.CV_16U if ((h + 1) // 2) * ((w + 1) // 2) < 65535 else cv2.CV_32S
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=ltype)
     if n <= 1:
-        return np.zeros(raw.shape, dtype=bool)
+        return np.zeros(m.shape, dtype=bool)
     areas = stats[1:, cv2.CC_STAT_AREA]
     order = np.argsort(-areas, kind="stable")[: config.max_components]
     keep_labels = 1 + order[areas[order] >= config.min_area_fraction * area]
+    if len(keep_labels) == 1:
+        return labels == keep_labels[0]
     keep = np.zeros(n, dtype=bool)
     keep[keep_labels] = True
     return keep[labels]
+
+
+def _fill_small_holes(m: np.ndarray, max_area: float) -> None:
+    """Set to 1, in place, the background regions of ``m`` (uint8 0/1) smaller than
+    ``max_area`` px that do not touch its edge (4-connected background, so a hole is
+    enclosed by 8-connected foreground)."""
+    n, labels = cv2.connectedComponents(1 - m, connectivity=4)
+    if n <= 1:
+        return
+    area = np.bincount(labels.ravel(), minlength=n)
+    enclosed = np.ones(n, dtype=bool)
+    for edge in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
+        enclosed[edge] = False
+    small = enclosed & (area < max_area)
+    small[0] = False  # label 0 is the foreground itself
+    if small.any():
+        m[small[labels]] = 1
 
 
 class PlateSegmenter:
@@ -289,7 +358,8 @@ class PlateSegmenter:
         plate = check_rgb_image(plate, source="PlateSegmenter", field="plate")
         self.config = config
         self.shape = plate.shape
-        self._plate_f = _as_float(plate, config.median_px)
+        self._plate_u8 = _filtered(plate, config.median_px)
+        self._plate_f = self._plate_u8.astype(np.float32)
         self._plate_norm2 = _channel_dot(self._plate_f, self._plate_f)
         self._plate_inv_norm2 = 1.0 / np.maximum(self._plate_norm2, np.float32(1e-6))
         self._plate_norm = np.sqrt(self._plate_norm2)
@@ -300,8 +370,8 @@ class PlateSegmenter:
         if image.shape != self.shape:
             raise InputError("PlateSegmenter", "image", f"shape {image.shape}",
                              f"the plate's shape {self.shape}")
-        return _colour_foreground(_as_float(image, self.config.median_px), self._plate_f,
-                                  self._plate_inv_norm2, self._plate_norm, self.config)
+        return _colour_foreground_u8(_filtered(image, self.config.median_px), self._plate_u8,
+                                     self._plate_inv_norm2, self._plate_norm, self.config)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         """Silhouette of ``image``, (H, W) bool; all False when nobody is in view."""

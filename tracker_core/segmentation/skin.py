@@ -110,8 +110,25 @@ def detect_skin(image: np.ndarray, config: SkinConfig = SkinConfig(),
     skin : ndarray of shape (H, W) and dtype bool
     """
     image = check_rgb_image(image, source="detect_skin")
-    if mask is not None:
-        mask = check_mask(mask, source="detect_skin", shape=image.shape[:2])
+    if mask is None:
+        return _detect_skin(image, config, None)
+    mask = check_mask(mask, source="detect_skin", shape=image.shape[:2])
+    # Only the mask's bounding box can hold skin; grown by more than the opening reaches,
+    # the crop's answer is the whole image's (the test is per pixel, zero around the crop).
+    skin = np.zeros(mask.shape, dtype=bool)
+    x, y, bw, bh = cv2.boundingRect(mask.view(np.uint8))
+    if bw == 0 or bh == 0:
+        return skin
+    r = config.open_px // 2 + 1
+    h, w = mask.shape
+    y0, y1, x0, x1 = max(0, y - r), min(h, y + bh + r), max(0, x - r), min(w, x + bw + r)
+    skin[y0:y1, x0:x1] = _detect_skin(np.ascontiguousarray(image[y0:y1, x0:x1]), config,
+                                      mask[y0:y1, x0:x1])
+    return skin
+
+
+def _detect_skin(image: np.ndarray, config: SkinConfig, mask: np.ndarray | None) -> np.ndarray:
+    """:func:`detect_skin` of checked inputs."""
     if config.model == "ycrcb":
         ycrcb = cv2.cvtColor(image, cv2.COLOR_RGB2YCrCb)
         skin = (_within(ycrcb[..., 0], config.y_range) & _within(ycrcb[..., 1], config.cr_range)
@@ -128,7 +145,7 @@ def detect_skin(image: np.ndarray, config: SkinConfig = SkinConfig(),
         skin &= mask
     if config.open_px > 1:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (config.open_px, config.open_px))
-        skin = cv2.morphologyEx(skin.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
+        skin = cv2.morphologyEx(skin.view(np.uint8), cv2.MORPH_OPEN, kernel).view(bool)
     return skin
 
 
@@ -148,12 +165,25 @@ def skin_blobs(mask: np.ndarray, min_area: int) -> list[Blob]:
         8-connected components, sorted by decreasing area (ties by position).
     """
     mask = check_mask(mask, source="skin_blobs")
-    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    blobs = [
-        Blob(centroid=np.asarray(centroids[i], dtype=np.float64),
-             area=int(stats[i, cv2.CC_STAT_AREA]),
-             bbox=tuple(int(x) for x in stats[i, :4]))
-        for i in range(1, n)
-        if stats[i, cv2.CC_STAT_AREA] >= min_area
-    ]
+    x, y, bw, bh = cv2.boundingRect(mask.view(np.uint8))
+    if bw == 0 or bh == 0:
+        return []
+    # Label the bounding box only, from an even pixel (the labelling scans 2 x 2 blocks, so the
+    # components come in the whole image's order), and shift the statistics back. Centroids
+    # are integer pixel sums over the area, recovered exactly from the crop's.
+    h, w = mask.shape
+    x0, y0 = x - x % 2, y - y % 2
+    x1, y1 = min(w, x + bw + 1), min(h, y + bh + 1)
+    crop = np.ascontiguousarray(mask[y0:y1, x0:x1]).view(np.uint8)
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(crop, connectivity=8)
+    offset = np.array([x0, y0], dtype=np.float64)
+    blobs = []
+    for i in range(1, n):
+        area = int(stats[i, cv2.CC_STAT_AREA])
+        if area < min_area:
+            continue
+        sums = np.rint(centroids[i] * area) + offset * area
+        blobs.append(Blob(centroid=sums / area, area=area,
+                          bbox=(int(stats[i, 0]) + x0, int(stats[i, 1]) + y0,
+                                int(stats[i, 2]), int(stats[i, 3]))))
     return sorted(blobs, key=lambda b: -b.area)

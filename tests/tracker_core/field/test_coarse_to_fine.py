@@ -1,8 +1,8 @@
-"""Coarse-to-fine FMM: exact in the band, close far away, faster than the full grid."""
+"""Coarse-to-fine FMM: exact in the band, close far away, less work than the full grid."""
 
 from __future__ import annotations
 
-import time
+import math
 
 import cv2
 import numpy as np
@@ -141,26 +141,29 @@ def test_blob_smaller_than_a_coarse_cell_does_not_break_the_coarse_march():
     assert np.abs(T - full).max() < 5.0
 
 
-def test_markedly_faster_than_the_full_grid():
+def test_marches_far_fewer_cells_than_the_full_grid():
+    """Work count, not time (timings belong in benchmarks/): the full-grid FMM solves all
+    H W pixels; coarse-to-fine solves the fine region's pixels plus at most every cell of the
+    coarse grid in each of its two coarse marches."""
     phi = person_phi()
-    fmm_cfg, c2f_cfg = FieldConfig(backend="fmm"), FieldConfig(backend="coarse_to_fine")
-
-    def best(cfg, n):
-        # This process's CPU time, which other jobs on a shared machine do not inflate (wall
-        # time did: a loaded CI run measured 1.9x instead of the benchmark's 8x).
-        times = []
-        for _ in range(n):
-            t0 = time.process_time()
-            compute_distance_field(phi, cfg)
-            times.append(time.process_time() - t0)
-        return min(times)
-
-    a = compute_distance_field(phi, c2f_cfg)
-    b = compute_distance_field(phi, fmm_cfg)
+    h, w = phi.shape
+    cfg = FieldConfig(backend="coarse_to_fine")
+    f, reach = cfg.coarse_factor, cfg.band_px + cfg.blend_px
+    region = fine_region(phi, reach_px=reach, coarse_factor=f)
+    fine_px = int(np.repeat(np.repeat(region, f, axis=0), f, axis=1)[:h, :w].sum())
+    coarse_cells = 2 * region.size
+    # Analytically, the fine region is the contour blocks dilated by k blocks, and a contour
+    # block holds (or touches a block holding) a contour point, so every fine pixel lies
+    # within (k + 2) f sqrt 2 of the contour: the fine work scales with the contour's length
+    # times a width set by the band and the coarse factor, not with the image area.
+    k = math.ceil((reach + 1.0) / f) + 1
+    full, _ = signed_distance(phi)
+    assert fine_px <= np.count_nonzero(np.abs(full) <= (k + 2) * f * math.sqrt(2.0))
+    # For this 640x480 figure: 54656 fine px + 2 x 19200 coarse cells, 3.3x fewer than H W.
+    assert fine_px + coarse_cells < h * w / 3
+    a = compute_distance_field(phi, cfg)
+    b = compute_distance_field(phi, FieldConfig(backend="fmm"))
     assert field_difference_in_band(a, b)[1] < 0.5
-    # The benchmark (benchmarks/field_backends.py) measures about 5x; a loaded test
-    # machine still has to show a clear gain.
-    assert best(fmm_cfg, 3) > 2.5 * best(c2f_cfg, 5)
 
 
 def test_errors():

@@ -148,3 +148,22 @@ def test_a_person_is_not_pulled_onto_the_neighbours_silhouette(body, synth):
     assert f.kept[of_a].mean() < 0.05
     assert f.kept[of_b].mean() > 0.9
     assert np.linalg.norm(f.resultant_2d[0]) < 0.05 * np.linalg.norm(fa.resultant_2d[0])
+
+
+def test_lookup_in_dilated_masks_reads_the_crops_of_the_whole_image_dilation():
+    from tracker_core.fitting.forces import _dilated, _lookup, _lookup_dilated
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        n, h, w = int(rng.integers(1, 4)), int(rng.integers(5, 90)), int(rng.integers(5, 90))
+        masks = np.zeros((n, h, w), dtype=bool)
+        for m in masks:
+            if rng.random() < 0.8:
+                y, x = rng.integers(0, h), rng.integers(0, w)
+                m[y:y + rng.integers(1, 30), x:x + rng.integers(1, 30)] = True
+                m &= rng.random((h, w)) < 0.9
+        points = rng.uniform(-8, max(h, w) + 8, (150, 2))
+        points[:40] = np.round(points[:40]) + 0.5  # halfway: rint's ties
+        for radius in (0.0, 0.5, 3.0, 4.2):
+            np.testing.assert_array_equal(_lookup_dilated(masks, points, radius),
+                                          _lookup(_dilated(masks, radius), points))

@@ -10,6 +10,7 @@ from tracker_core.body import DEFAULT_SKELETON as SK
 from tracker_core.body import forward_kinematics
 from tracker_core.errors import InputError
 from tracker_core.fitting import ModelContour, project_model_contour
+from tracker_core.fitting.model_contour import project_model_mask
 from tracker_core.geometry import Camera
 
 FRONT = Camera.look_at("front", 320, 240, centre_in_world=(3.0, 0.0, 1.2),
@@ -136,3 +137,15 @@ def test_nothing_in_view(body, synth):
     assert empty.pixels.shape == (0, 2) and empty.person_masks.shape == (0, 240, 320)
     with pytest.raises(InputError, match="sample_spacing_px"):
         project_model_contour(FRONT, [], sample_spacing_px=0.0)
+
+
+@pytest.mark.parametrize("n_persons", [0, 1, 2])
+def test_mask_alone_is_the_contour_mask(body, synth, arms_out, n_persons):
+    poses = [arms_out, synth.STAND.with_root(position=(-0.8, 0.15, synth.DIMS.hip_height))][:n_persons]
+    bodies = [posed(body, p) for p in poses]
+    for camera in (FRONT, SIDE):
+        c = project_model_contour(camera, bodies)
+        m = project_model_mask(camera, bodies)
+        assert m.dtype == np.bool_ and m.flags.writeable
+        np.testing.assert_array_equal(m, c.mask)
+        np.testing.assert_array_equal(c.mask, c.person_masks.any(axis=0))

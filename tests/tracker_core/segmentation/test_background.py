@@ -11,6 +11,7 @@ from tracker_core.segmentation import (
     PlateSegmenter,
     SegmentationConfig,
     clean_mask,
+    colour_foreground,
     segment_with_plate,
 )
 
@@ -200,3 +201,41 @@ def test_grey_cloth_darker_than_a_shadow_is_foreground_but_the_shadow_is_not():
     raw = PlateSegmenter(_uniform(floor), SegmentationConfig()).raw(image)
     assert raw[7:18, 7:33].all()
     assert not raw[27:36, 7:33].any()
+
+
+def test_clean_mask_equals_the_whole_image_clean_up():
+    """clean_mask works on crops; the result is the whole-image computation's, bit for bit."""
+    from tracker_core.segmentation.background import _clean_box
+
+    rng = np.random.default_rng(11)
+    configs = [SegmentationConfig(), SegmentationConfig(open_px=0, close_px=0),
+               SegmentationConfig(open_px=5, close_px=3, max_components=1),
+               SegmentationConfig(max_hole_area_fraction=0.0),
+               SegmentationConfig(min_area_fraction=0.0, max_components=2)]
+    for k in range(150):
+        h, w = (int(v) for v in rng.integers(20, 160, 2))
+        raw = rng.random((h, w)) < rng.uniform(0.005, 0.5)
+        if k % 2:
+            raw = cv2.dilate(raw.view(np.uint8), np.ones((int(rng.integers(1, 5)),) * 2, np.uint8)).astype(bool)
+        for config in configs:
+            before = raw.copy()
+            np.testing.assert_array_equal(clean_mask(raw, config), _clean_box(raw, raw.size, config))
+            np.testing.assert_array_equal(raw, before)
+
+
+def test_fast_colour_test_equals_the_float_colour_test():
+    from tracker_core.segmentation.background import _as_float, _channel_dot
+
+    rng = np.random.default_rng(12)
+    for k in range(40):
+        h, w = (int(v) for v in rng.integers(4, 80, 2))
+        plate = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        image = np.clip(plate.astype(int) + rng.integers(-40, 40, (h, w, 3)), 0, 255).astype(np.uint8)
+        if k % 3 == 0:
+            image = np.clip(plate * rng.uniform(0.3, 1.5), 0, 255).astype(np.uint8)
+        if k % 5 == 0:
+            plate[: h // 2] = 0
+        for config in (SegmentationConfig(), SegmentationConfig(median_px=0)):
+            pf, imf = _as_float(plate, config.median_px), _as_float(image, config.median_px)
+            expected = colour_foreground(imf, pf, _channel_dot(pf, pf), config)
+            np.testing.assert_array_equal(PlateSegmenter(plate, config).raw(image), expected)

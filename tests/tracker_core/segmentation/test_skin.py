@@ -83,3 +83,44 @@ def test_errors():
         detect_skin(scene(), mask=np.ones((10, 10), bool))
     with pytest.raises(InputError, match="skin_blobs: mask: dtype uint8"):
         skin_blobs(np.ones((10, 10), np.uint8), min_area=1)
+
+
+def _blobs_of_whole_image(mask, min_area):
+    import cv2
+
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    blobs = [(tuple(centroids[i]), int(stats[i, 4]), tuple(int(x) for x in stats[i, :4]))
+             for i in range(1, n) if stats[i, 4] >= min_area]
+    return sorted(blobs, key=lambda b: -b[1])
+
+
+def test_blobs_equal_the_whole_image_labelling():
+    """skin_blobs labels a crop; areas, boxes, centroids and order are the whole image's."""
+    rng = np.random.default_rng(13)
+    for k in range(150):
+        h, w = (int(v) for v in rng.integers(3, 120, 2))
+        mask = rng.random((h, w)) < rng.uniform(0.0, 0.5)
+        for min_area in (1, 5):
+            got = [(tuple(b.centroid), b.area, b.bbox) for b in skin_blobs(mask, min_area)]
+            assert got == _blobs_of_whole_image(mask, min_area)
+
+
+def test_masked_detection_equals_detection_then_mask():
+    import cv2
+
+    rng = np.random.default_rng(14)
+    for k in range(60):
+        h, w = (int(v) for v in rng.integers(3, 100, 2))
+        image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        mask = np.zeros((h, w), dtype=bool)
+        y, x = rng.integers(0, h), rng.integers(0, w)
+        mask[y:y + rng.integers(1, 60), x:x + rng.integers(1, 60)] = True
+        for config in (SkinConfig(), SkinConfig(model="hsv"), SkinConfig(open_px=5), SkinConfig(open_px=0)):
+            skin = detect_skin(image, config, mask=mask)
+            # the whole image's: test, mask, then the opening
+            unmasked = detect_skin(image, SkinConfig(**{**config.__dict__, "open_px": 0}))
+            expected = unmasked & mask
+            if config.open_px > 1:
+                kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (config.open_px,) * 2)
+                expected = cv2.morphologyEx(expected.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
+            np.testing.assert_array_equal(skin, expected)
