@@ -20,7 +20,7 @@ from scipy.optimize import linear_sum_assignment
 
 from tracker_core.body import BodyMesh, Kinematics
 from tracker_core.errors import InputError
-from tracker_core.fitting.model_contour import MeshTopology, project_model_contour
+from tracker_core.fitting.model_contour import MeshTopology, project_model_mask
 from tracker_core.geometry.camera import Camera
 
 __all__ = [
@@ -183,7 +183,7 @@ def model_silhouette(camera: Camera, meshes: Sequence[BodyMesh | MeshTopology],
     for mesh, kin in zip(meshes, kinematics):
         topo = mesh if isinstance(mesh, MeshTopology) else MeshTopology.from_mesh(mesh)
         posed.append(topo.pose(kin))
-    return np.array(project_model_contour(camera, posed).mask, dtype=bool)
+    return project_model_mask(camera, posed)
 
 
 def silhouette_iou(a: np.ndarray, b: np.ndarray) -> float:

@@ -45,7 +45,7 @@ from tracker_core.body import (
 )
 from tracker_core.errors import InputError
 from tracker_core.fitting import BodyModel, fit_frame
-from tracker_core.fitting.model_contour import project_model_contour
+from tracker_core.fitting.model_contour import project_model_mask
 from tracker_core.tracking.config import TrackerConfig
 from tracker_core.tracking.girths import body_model, calibrate_girths, with_girths_of
 from tracker_core.tracking.locate import PersonLocation, locate_people
@@ -303,7 +303,7 @@ def symmetric_score(skeleton: Skeleton, body: BodyModel, pose: Pose,
     for v in views:
         if not v.used or v.contour is None:
             continue
-        mask = np.array(project_model_contour(v.camera, posed).mask, dtype=bool)
+        mask = project_model_mask(v.camera, posed)
         if not mask.any():
             continue
         m8 = mask.view(np.uint8)

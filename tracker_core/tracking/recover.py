@@ -25,7 +25,7 @@ import numpy as np
 
 from tracker_core.body import Pose, Skeleton, forward_kinematics
 from tracker_core.fitting import BodyModel, fit_frame
-from tracker_core.fitting.model_contour import project_model_contour
+from tracker_core.fitting.model_contour import project_model_mask
 from tracker_core.tracking.config import TrackerConfig
 from tracker_core.tracking.observe import FrameObservation
 
@@ -50,7 +50,7 @@ def model_masks(skeleton: Skeleton, bodies: Sequence[BodyModel], poses: Sequence
     """The projected model (all persons) in every used view, (H, W) bool each."""
     kins = [forward_kinematics(skeleton, b.dims, p) for b, p in zip(bodies, poses)]
     posed = [b.topology.pose(k) for b, k in zip(bodies, kins)]
-    return [np.array(project_model_contour(v.camera, posed).mask, dtype=bool)
+    return [project_model_mask(v.camera, posed)
             for v in observation.used_views]
 
 

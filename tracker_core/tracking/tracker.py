@@ -33,7 +33,7 @@ import numpy as np
 from tracker_core.body import Pose, Skeleton, forward_kinematics
 from tracker_core.errors import BodyModelError, InputError
 from tracker_core.fitting import BodyModel, IterationRecord, fit_frame, measure_residual
-from tracker_core.fitting.model_contour import project_model_contour
+from tracker_core.fitting.model_contour import project_model_mask
 from tracker_core.geometry.camera import Camera
 from tracker_core.geometry.rotation import matrix_from_rotvec, rotvec_from_matrix
 from tracker_core.tracking.config import DivergenceConfig, PredictionConfig, TrackerConfig
@@ -206,7 +206,7 @@ def expected_masks(state: TrackState, cameras: Sequence[Camera],
     poses = predicted_poses(state, config)
     kins = [forward_kinematics(state.skeleton, b.dims, p) for b, p in zip(state.bodies, poses)]
     posed = [b.topology.pose(k) for b, k in zip(state.bodies, kins)]
-    return {cam.name: np.array(project_model_contour(cam, posed).mask, dtype=bool)
+    return {cam.name: project_model_mask(cam, posed)
             for cam in cameras}
 
 
