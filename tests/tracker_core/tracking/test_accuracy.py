@@ -27,10 +27,12 @@ def tracked(path, config: TrackerConfig, **kwargs):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "the issue's target, not met yet: 116 mm mean (Levenberg-Marquardt, the default). At "
-    "320x240 with two views 90 degrees apart the legs swap (both ankles 320 mm off): a left "
-    "leg forward and a right leg forward give the same two silhouettes. Strict: it fails "
-    "once the fit meets the target, and the mark must go"))
+    "the issue's target, not met yet: 72 mm mean (Levenberg-Marquardt, the default). The "
+    "mid-stride initial candidates start it at 30 mm, but at 320x240 with two views 90 "
+    "degrees apart the arms and the torso's yaw drift from frame 7 on (wrists 150-350 mm, "
+    "yaw 40 degrees off by frame 13); a left leg forward and a right leg forward also give "
+    "the same two silhouettes. Strict: it fails once the fit meets the target, and the mark "
+    "must go"))
 def test_one_second_two_camera_walk_under_40_mm(walk_2cam):
     _, results, tracks, truth = tracked(walk_2cam, TrackerConfig())
     report = accuracy_report(tracks, truth)
