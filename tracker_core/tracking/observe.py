@@ -39,7 +39,10 @@ the empty plate *and* from the clutter's own appearance: the chair becomes backg
 a person passing in front of it, or sitting down on it ahead of the model, differs from both
 and stays foreground. Near the person the empty plate is used, so a seated person keeps the chair
 parts inside their outline and loses the rest (the legs of the chair, the part of its back
-beside them). Before any model exists, a still person's silhouette is kept whole, clutter
+beside them). The tracker's masks also hold the model of the first tracked frame
+(``TrackState.anchor``): a static pixel never changes, so one the person covered then (feet
+planted for the whole clip) is the person's on every frame, even when the model has strayed
+beyond the margin; without it, a stray model lost those feet and strayed further. Before any model exists, a still person's silhouette is kept whole, clutter
 and all, except for static components that hardly anything moving touches.
 """
 

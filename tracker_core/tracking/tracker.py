@@ -49,6 +49,7 @@ __all__ = [
     "TrackState",
     "Tracker",
     "divergence_reason",
+    "anchor_masks",
     "expected_masks",
     "predicted_poses",
     "initial_state",
@@ -121,6 +122,12 @@ class TrackState:
         :func:`~tracker_core.tracking.initialise.initialise` on that frame).
     fps : float
         Frame rate, frames per second (turns frame-to-frame motion into speed).
+    anchor : mapping of str to ndarray (H, W) bool, or None
+        Camera -> projection of the first tracked frame's fitted poses; None until a frame
+        has been tracked. :func:`expected_masks` keeps it: a static pixel (static clutter,
+        :mod:`~tracker_core.tracking.observe`) never changes over the recording, so one the
+        model covered on that frame is the person's on every frame (feet planted for the
+        whole clip), however far the model strays later.
     """
 
     skeleton: Skeleton
@@ -131,6 +138,7 @@ class TrackState:
     frame: int = -1
     fitted: bool = False
     fps: float = 30.0
+    anchor: Mapping[str, np.ndarray] | None = None
 
     @property
     def n_persons(self) -> int:
@@ -201,13 +209,25 @@ def expected_masks(state: TrackState, cameras: Sequence[Camera],
     """Camera name -> projection of the predicted model(s), (H, W) bool.
 
     The observer keeps static clutter inside these masks
-    (:func:`~tracker_core.tracking.observe.remove_static_clutter`).
+    (:func:`~tracker_core.tracking.observe.remove_static_clutter`), and inside the state's
+    ``anchor`` (the first tracked frame's model), which they include.
     """
     poses = predicted_poses(state, config)
-    kins = [forward_kinematics(state.skeleton, b.dims, p) for b, p in zip(state.bodies, poses)]
-    posed = [b.topology.pose(k) for b, k in zip(state.bodies, kins)]
-    return {cam.name: project_model_mask(cam, posed)
-            for cam in cameras}
+    masks = anchor_masks(state.skeleton, state.bodies, poses, cameras)
+    anchor = state.anchor or {}
+    for name, mask in masks.items():
+        if name in anchor and anchor[name].shape == mask.shape:
+            mask |= anchor[name]
+    return masks
+
+
+def anchor_masks(skeleton: Skeleton, bodies: Sequence[BodyModel], poses: Sequence[Pose],
+                 cameras: Sequence[Camera]) -> dict[str, np.ndarray]:
+    """Camera name -> projection of ``poses`` (every person), (H, W) bool: given the first
+    tracked frame's fitted poses, a track's ``TrackState.anchor``."""
+    kins = [forward_kinematics(skeleton, b.dims, p) for b, p in zip(bodies, poses)]
+    posed = [b.topology.pose(k) for b, k in zip(bodies, kins)]
+    return {cam.name: project_model_mask(cam, posed) for cam in cameras}
 
 
 def _marker_heights(state: TrackState, poses: Sequence[Pose]) -> list[float]:
@@ -344,8 +364,11 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
     result = FrameResult(observation.frame, poses, iterations, residual, per_camera, names,
                          False, event, seconds, records)
     consecutive = state.frame >= 0 and state.frame == observation.frame - 1
+    anchor = state.anchor
+    if anchor is None:
+        anchor = anchor_masks(skeleton, state.bodies, poses, [v.camera for v in observation.views])
     new = replace(state, poses=poses, previous=state.poses if consecutive else None,
-                  residuals=history, frame=observation.frame, fitted=False)
+                  residuals=history, frame=observation.frame, fitted=False, anchor=anchor)
     return new, result
 
 

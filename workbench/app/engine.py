@@ -42,6 +42,7 @@ from tracker_core.tracking.tracker import (
     FrameResult,
     RecordingTracker,
     TrackState,
+    anchor_masks,
     expected_masks,
     track_step,
 )
@@ -315,9 +316,14 @@ class Engine:
             candidates = [None] if before is None else [before.poses, None]
         observer = self.observer(config)
         cameras = [self.recording.rig[n] for n in observer.camera_names]
+        # The track's anchor: the model on the first frame of the stored run (track_step's).
+        first = f - 1
+        while first - 1 in results:
+            first -= 1
+        anchor = anchor_masks(self.skeleton, self.bodies(dims), results[first].poses, cameras)
         for previous in candidates:
             state = TrackState(self.skeleton, self.bodies(dims), tuple(last.poses), previous,
-                               tuple(reversed(history)), f - 1, False, self.recording.fps)
+                               tuple(reversed(history)), f - 1, False, self.recording.fps, anchor)
             keep = expected_masks(state, cameras, config) if observer.static_masks else None
             obs = self.observe(f, config, keep_masks=keep)
             _, result = track_step(state, obs, config, record=True)

@@ -19,9 +19,12 @@ from tracker_core.tracking import (
     PredictionConfig,
     Tracker,
     TrackerConfig,
+    anchor_masks,
     body_model,
     divergence_reason,
+    expected_masks,
     initial_state,
+    model_silhouette,
     predict_pose,
     track_step,
 )
@@ -114,6 +117,31 @@ def test_track_step_and_tracker_agree(scene):
     assert tracker.state.frame == 4 and tracker.state.previous is not None
     # Pure: the first state was not changed by stepping.
     assert start.frame == -1 and start.previous is None
+
+
+def test_the_first_tracked_frame_anchors_the_expected_masks(scene):
+    rec, config, observer, truth, body = scene
+    cameras = [rec.rig[n] for n in observer.camera_names]
+    start = initial_state(SK, (body,), truth[0], fps=rec.fps)
+    assert start.anchor is None
+    state, first = track_step(start, observer.observe(0, rec.frames.frame(0)), config)
+    # The anchor is the model on that frame: the projection of its fitted poses.
+    kin = forward_kinematics(SK, body.dims, first.poses[0])
+    for cam in cameras:
+        expected = model_silhouette(cam, [body.mesh], [kin])
+        np.testing.assert_array_equal(state.anchor[cam.name], expected)
+    # It stays as it was over the following frames (however the model moves) ...
+    state2, _ = track_step(state, observer.observe(1, rec.frames.frame(1)), config)
+    assert state2.anchor is state.anchor
+    # ... and the expected masks keep it: a person moved 1.5 m away still keeps its pixels.
+    away = replace(state2, poses=(first.poses[0].with_root(
+        position=first.poses[0].root_position + np.array([1.5, 0.0, 0.0])),), previous=None)
+    masks = expected_masks(away, cameras, config)
+    for cam in cameras:
+        assert (masks[cam.name] >= state.anchor[cam.name]).all()
+        moved = anchor_masks(SK, (body,), away.poses, [cam])[cam.name]
+        np.testing.assert_array_equal(masks[cam.name], moved | state.anchor[cam.name])
+        assert (moved & ~state.anchor[cam.name]).any()
 
 
 def test_a_camera_that_sees_nobody_is_left_out_of_that_frame_only(scene):
