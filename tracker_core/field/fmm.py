@@ -36,15 +36,7 @@ def check_phi(phi: np.ndarray, *, source: str) -> np.ndarray:
     source : str
         Name of the caller, for the error message.
     """
-    phi = np.asarray(phi)
-    if phi.ndim != 2 or phi.shape[0] < 2 or phi.shape[1] < 2:
-        raise InputError(source, "phi", f"shape {phi.shape}", "(H, W) with H, W >= 2")
-    if not (np.issubdtype(phi.dtype, np.floating) or np.issubdtype(phi.dtype, np.integer)):
-        raise InputError(source, "phi", f"dtype {phi.dtype}", "a real (float) dtype")
-    phi = np.ascontiguousarray(phi, dtype=np.float64)
-    if not np.isfinite(phi).all():
-        raise InputError(source, "phi", "contains NaN or infinity", "finite values")
-    return phi
+    return check_phi_range(phi, source=source)[0]
 
 
 def check_phi_range(phi: np.ndarray, *, source: str) -> tuple[np.ndarray, float, float]:
