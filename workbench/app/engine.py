@@ -190,11 +190,12 @@ class Engine:
         if start.poses is None:
             raise InputError("track", f"frame {start.frame}", "no start poses", "poses to start from")
         bodies = self.bodies(dims)
+        fps = self.recording.fps  # the travel-direction hints of a re-initialisation use it
         if start.fitted_here:
             return TrackState(self.skeleton, bodies, tuple(start.poses), start.previous,
-                              tuple(start.history), start.frame, True)
+                              tuple(start.history), start.frame, True, fps)
         return TrackState(self.skeleton, bodies, tuple(start.poses), start.previous,
-                          tuple(start.history), start.frame - 1, False)
+                          tuple(start.history), start.frame - 1, False, fps)
 
     def _track_from(self, state: TrackState, frames: range, config: TrackerConfig,
                     should_stop: Callable[[], bool]) -> Iterator[FrameResult]:

@@ -84,6 +84,17 @@ def test_track_from_poses_continues_frame_by_frame(walk, truth):
             assert np.allclose(a, b, atol=1e-9)
 
 
+def test_engine_states_carry_the_recordings_frame_rate(walk, truth):
+    # The fixture is 10 fps (not TrackState's default 30): travel-direction hints of a
+    # re-initialisation turn frame-to-frame motion into speed with it.
+    poses, dims = truth
+    engine = Engine(walk)
+    assert engine.recording.fps == 10
+    for fitted_here in (True, False):
+        state = engine._state(StartPoint(3, tuple(poses[2]), tuple(poses[1]), fitted_here), dims)
+        assert state.fps == 10
+
+
 def test_should_stop_ends_tracking(walk, truth):
     poses, dims = truth
     engine = Engine(walk)
