@@ -3,7 +3,6 @@ whose videos are played in real time (the server without a browser)."""
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import shutil
@@ -16,21 +15,16 @@ from tracker_core.body import DEFAULT_SKELETON as SK
 from tracker_core.body import BodyDimensions
 from tracker_core.errors import InputError
 from tracker_core.io import read_trc
-from tracker_core.synth import SynthConfig, load_ground_truth_poses, synthesize
-from tracker_core.synth.config import CameraPlacement
+from tracker_core.synth import load_ground_truth_poses
 from workbench.app import WorkbenchServer, load_track
-from workbench.commands import serve, track
+from workbench.cli import build_parser
 
 N_FRAMES = 24
 
 
 @pytest.fixture(scope="module")
-def recording(tmp_path_factory):
-    out = tmp_path_factory.mktemp("live-cli") / "rec"
-    synthesize(out, SynthConfig(
-        motion="walk", layout="explicit", width=160, height=120, n_frames=N_FRAMES, fps=30.0, seed=2,
-        cameras=(CameraPlacement((4.5, 0.0, 2.0)), CameraPlacement((0.0, 4.5, 2.3)))))
-    return out
+def recording(two_view_walk):
+    return two_view_walk(N_FRAMES)
 
 
 @pytest.fixture(scope="module")
@@ -46,11 +40,8 @@ def quick_start(recording, tmp_path_factory):
 
 
 def run(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="fieldtrack")
-    sub = parser.add_subparsers(dest="command", required=True)
-    track.add_parser(sub)
-    serve.add_parser(sub)
-    args = parser.parse_args(list(argv))
+    """The command through fieldtrack's own parser, errors raised rather than reported."""
+    args = build_parser().parse_args(list(argv))
     return args.run(args)
 
 

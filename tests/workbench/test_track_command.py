@@ -12,27 +12,19 @@ import pytest
 from tracker_core.body import DEFAULT_SKELETON as SK
 from tracker_core.errors import InputError
 from tracker_core.io import read_trc
-from tracker_core.synth import SynthConfig, synthesize
-from tracker_core.synth.config import CameraPlacement
 from tracker_core.synth.writer import load_ground_truth_poses
+from workbench.cli import build_parser
 from workbench.commands import bench, track
 
 
 @pytest.fixture(scope="module")
-def recording(tmp_path_factory):
-    out = tmp_path_factory.mktemp("cli") / "rec"
-    synthesize(out, SynthConfig(
-        motion="walk", layout="explicit", width=160, height=120, n_frames=6, fps=30.0, seed=2,
-        cameras=(CameraPlacement((4.5, 0.0, 2.0)), CameraPlacement((0.0, 4.5, 2.3)))))
-    return out
+def recording(two_view_walk):
+    return two_view_walk(6)
 
 
 def run(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="fieldtrack")
-    sub = parser.add_subparsers(dest="command", required=True)
-    track.add_parser(sub)
-    bench.add_parser(sub)
-    args = parser.parse_args(list(argv))
+    """The command through fieldtrack's own parser, errors raised rather than reported."""
+    args = build_parser().parse_args(list(argv))
     return args.run(args)
 
 

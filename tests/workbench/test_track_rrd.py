@@ -21,8 +21,7 @@ from rerun.chunk import RrdReader
 from tracker_core.body import DEFAULT_SKELETON as SK
 from tracker_core.body import save_poses_json
 from tracker_core.recording import load_recording
-from tracker_core.synth import SynthConfig, load_ground_truth_poses, synthesize
-from tracker_core.synth.config import CameraPlacement
+from tracker_core.synth import load_ground_truth_poses
 from tracker_core.tracking import RecordingTracker, Tracker, TrackerConfig, track_step
 from workbench.app import WorkbenchServer
 from workbench.app.state import config_with
@@ -45,13 +44,9 @@ read_rrd, temporal = _sink_test_helpers()
 
 
 @pytest.fixture(scope="module")
-def recording(tmp_path_factory):
-    """A 6-frame walk seen by two 160x120 cameras (as test_track_command.py's)."""
-    out = tmp_path_factory.mktemp("rrd_rec") / "rec"
-    synthesize(out, SynthConfig(
-        motion="walk", layout="explicit", width=160, height=120, n_frames=6, fps=30.0, seed=2,
-        cameras=(CameraPlacement((4.5, 0.0, 2.0)), CameraPlacement((0.0, 4.5, 2.3)))))
-    return out
+def recording(two_view_walk):
+    """The 6-frame two-view walk of test_track_command.py."""
+    return two_view_walk(6)
 
 
 @pytest.fixture(scope="module")
