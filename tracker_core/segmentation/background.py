@@ -20,6 +20,9 @@ A shadow darkens the plate but keeps its chromaticity: ``alpha`` in
 
 The raw mask is then cleaned by :func:`clean_mask`: morphological opening and closing,
 small enclosed holes filled, and only the person-sized connected components kept.
+
+:class:`PlateSegmenter` gives :func:`colour_foreground`'s mask bit for bit, faster: what depends
+only on the plate is computed once, and the rest a few rows at a time on the 8-bit channels.
 """
 
 from __future__ import annotations
@@ -202,32 +205,118 @@ def _colour_foreground(image_f: np.ndarray, plate_f: np.ndarray, plate_inv_norm2
     return colour
 
 
-def _colour_foreground_u8(image: np.ndarray, plate: np.ndarray, plate_inv_norm2: np.ndarray,
-                          plate_norm: np.ndarray, config: SegmentationConfig) -> np.ndarray:
-    """:func:`_colour_foreground` of uint8 (filtered) image and plate, with fewer passes.
+# Pixels of the colour test at a time (whole rows): a strip keeps its float32 temporaries
+# (256 KiB each) in the L2 cache, where a whole 640 x 480 frame's (1.2 MiB each) would not fit.
+_STRIP_PX = 1 << 16
 
-    The same float32 operations on the same values, so the same mask: the products of
-    8-bit channels and their sums (below 2^24) are exact in float32 however they are
-    formed, and the rest is done in place.
-    """
-    dot = cv2.transform(cv2.multiply(image, plate, dtype=cv2.CV_32F), _SUM3)
-    image_norm2 = cv2.transform(cv2.multiply(image, image, dtype=cv2.CV_32F), _SUM3)
+
+def _darker_than_shadow(dot: np.ndarray, plate_inv_norm2: np.ndarray, plate_norm: np.ndarray,
+                        config: SegmentationConfig) -> np.ndarray:
+    """The darker-than-any-shadow test of :func:`colour_foreground` at float32 ``dot = I . B``."""
     alpha = dot * plate_inv_norm2
-    cd2 = alpha * dot
-    np.subtract(image_norm2, cd2, out=cd2)
-    threshold = image_norm2
-    threshold *= np.float32(config.chroma_threshold) ** 2
-    np.maximum(threshold, np.float32(config.chroma_floor) ** 2, out=threshold)
-    colour = cd2 > threshold
-    off = np.subtract(alpha, 1.0, out=dot)
-    off *= plate_norm  # brightness change along the plate colour, 8-bit units
+    off = np.subtract(alpha, 1.0)
+    off *= plate_norm
     test = alpha < config.shadow_min_ratio
     test &= off < -config.noise_floor
-    colour |= test
+    return test
+
+
+def _brighter_than_plate(dot: np.ndarray, plate_inv_norm2: np.ndarray, plate_norm: np.ndarray,
+                         config: SegmentationConfig) -> np.ndarray:
+    """The brighter-than-the-plate test of :func:`colour_foreground` at float32 ``dot = I . B``."""
+    alpha = dot * plate_inv_norm2
+    off = np.subtract(alpha, 1.0)
+    off *= plate_norm
     test = alpha > config.highlight_max_ratio
     test &= off > config.noise_floor
-    colour |= test
-    return colour
+    return test
+
+
+def _first_false(holds, guess: np.ndarray, top: np.ndarray) -> np.ndarray:
+    """Per pixel, the smallest whole number ``d`` in ``[0, top)`` where ``holds`` fails, else ``top``.
+
+    Parameters
+    ----------
+    holds : callable
+        ``holds(d, index)`` -> bool array: the test at the float32 whole numbers ``d`` for the
+        pixels ``index`` (flat indices; None = all, in order). Pixel by pixel it must hold on an
+        initial run of the whole numbers (where it holds at ``d``, it holds below ``d``).
+    guess, top : ndarray of shape (N,) and dtype float32
+        An estimate of the answer (within 1 of it for almost every pixel) and the end of the
+        range (whole numbers below 2^24), for each of the N pixels.
+
+    Returns
+    -------
+    first : ndarray of shape (N,) and dtype float32
+        Whole numbers, exact whatever the guess: where the answer is not within 1 of the guess,
+        it is searched for over the whole range.
+    """
+    lo = np.minimum(np.maximum(guess - 1, 0), top)
+    hi = np.minimum(lo + 2, top)
+    # Inside the window [lo, hi] the answer is lo plus the number of d in [lo, hi) where the
+    # test holds; it is inside iff the test holds at lo - 1 (or lo = 0) and fails at hi (or hi = top).
+    first = lo + (holds(lo, None) & (lo < hi))
+    first += holds(lo + 1, None) & (lo + 1 < hi)
+    inside = (lo == 0) | holds(lo - 1, None)
+    inside &= (hi == top) | ~holds(hi, None)
+    miss = np.flatnonzero(~inside)
+    if miss.size:
+        low, high = np.zeros(miss.size, np.float32), top[miss]
+        active = np.arange(miss.size)
+        while active.size:
+            mid = np.floor((low[active] + high[active]) / 2)
+            below = holds(mid, miss[active])
+            low[active[below]] = mid[below] + 1
+            high[active[~below]] = mid[~below]
+            active = active[low[active] < high[active]]
+        first[miss] = low
+    return first
+
+
+def _brightness_bounds(plate_sum: np.ndarray, plate_norm2: np.ndarray, plate_inv_norm2: np.ndarray,
+                       plate_norm: np.ndarray, config: SegmentationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds on ``I . B`` equivalent to the shadow and highlight tests, pixel by pixel.
+
+    Both tests depend on the image only through the whole number ``d = I . B`` and are monotone
+    in it (``alpha`` and the brightness change are rounded products of ``d`` with non-negative
+    numbers), so over the values an 8-bit image can give (``0 .. 255 * sum(B)``) each is one
+    comparison of ``d`` with a per-pixel whole number, found here, exactly, by evaluating the
+    tests themselves around the real-valued bounds.
+
+    Parameters
+    ----------
+    plate_sum, plate_norm2 : ndarray of shape (H, W) and dtype float32
+        ``B_r + B_g + B_b`` and ``|B|^2`` of the filtered plate (whole numbers), 8-bit units.
+    plate_inv_norm2, plate_norm : ndarray of shape (H, W) and dtype float32
+        ``1 / |B|^2`` (as :class:`PlateSegmenter` forms it) and ``|B|``.
+    config : SegmentationConfig
+
+    Returns
+    -------
+    darker_below, brighter_from : ndarray of shape (H, W) and dtype float32
+        Whole numbers: for every 8-bit image, the pixel is darker than any shadow iff
+        ``d < darker_below`` and brighter than the plate iff ``d >= brighter_from``.
+    """
+    shape = plate_norm.shape
+    inv, norm, n2 = plate_inv_norm2.ravel(), plate_norm.ravel(), plate_norm2.ravel()
+    top = plate_sum.ravel() * np.float32(255) + np.float32(1)  # one past the largest I . B
+    # Real-valued bounds: alpha = d / |B|^2 against the tests' bounds on alpha (NaN, where
+    # |B| = 0, becomes 0 below; the guess only has to be close for speed).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = np.float32(config.noise_floor) / norm
+        dark = np.minimum(np.float32(config.shadow_min_ratio), 1 - step) * n2
+        bright = np.maximum(np.float32(config.highlight_max_ratio), 1 + step) * n2
+    dark_guess = np.ceil(np.fmin(np.fmax(dark, 0), top))
+    bright_guess = np.floor(np.fmin(np.fmax(bright, 0), top)) + 1
+
+    def pick(a: np.ndarray, i: np.ndarray | None) -> np.ndarray:
+        return a if i is None else a[i]
+
+    darker_below = _first_false(
+        lambda d, i: _darker_than_shadow(d, pick(inv, i), pick(norm, i), config), dark_guess, top)
+    brighter_from = _first_false(
+        lambda d, i: ~_brighter_than_plate(d, pick(inv, i), pick(norm, i), config), bright_guess, top)
+    return darker_below.reshape(shape), brighter_from.reshape(shape)
 
 
 def _ellipse(diameter_px: int) -> np.ndarray:
@@ -275,8 +364,8 @@ def clean_mask(raw: np.ndarray, config: SegmentationConfig) -> np.ndarray:
     sy0, sy1, sx0, sx1 = sub
     sy0 -= sy0 % 2
     sx0 -= sx0 % 2
-    out[y0 + sy0:y0 + sy1, x0 + sx0:x0 + sx1] = _clean_opened(
-        m[sy0:sy1, sx0:sx1].copy(), raw.size, config)
+    _clean_opened(m[sy0:sy1, sx0:sx1].copy(), raw.size, config,
+                  out=out[y0 + sy0:y0 + sy1, x0 + sx0:x0 + sx1])
     return out
 
 
@@ -299,48 +388,81 @@ def _clean_box(raw: np.ndarray, area: int, config: SegmentationConfig) -> np.nda
     return _clean_opened(m, area, config)
 
 
-def _clean_opened(m: np.ndarray, area: int, config: SegmentationConfig) -> np.ndarray:
-    """:func:`_clean_box` after the opening: closing, hole filling, components (``m`` uint8 0/1)."""
+def _clean_opened(m: np.ndarray, area: int, config: SegmentationConfig,
+                  out: np.ndarray | None = None) -> np.ndarray:
+    """:func:`_clean_box` after the opening: closing, hole filling, components (``m`` uint8 0/1).
+
+    The (h, w) bool result of the (h, w) ``m`` is written to ``out`` when given (an all-False
+    (h, w) bool array or view), else to a new array, and returned. ``m`` may be changed.
+    """
+    if out is None:
+        out = np.zeros(m.shape, dtype=bool)
     if config.close_px > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _ellipse(config.close_px))
     if config.max_hole_area_fraction > 0 and m.any():
         _fill_small_holes(m, config.max_hole_area_fraction * area)
     h, w = m.shape
-    # Labels and statistics do not depend on the label type; 16-bit labels are faster when
-    # they cannot overflow (at most one 8-connected component per 2 x 2 block).
-    ltype = cv2.CV_16U if ((h + 1) // 2) * ((w + 1) // 2) < 65535 else cv2.CV_32S
+    # Labels and statistics do not depend on the label type; 16-bit labels are about 3 times
+    # faster when they cannot overflow: labelling makes at most one (provisional) label per
+    # 2 x 2 block and at most one per foreground pixel.
+    most = min(((h + 1) // 2) * ((w + 1) // 2), cv2.countNonZero(m))
+    ltype = cv2.CV_16U if most < 65535 else cv2.CV_32S
     n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=ltype)
     if n <= 1:
-        return np.zeros(m.shape, dtype=bool)
+        return out
     areas = stats[1:, cv2.CC_STAT_AREA]
     order = np.argsort(-areas, kind="stable")[: config.max_components]
     keep_labels = 1 + order[areas[order] >= config.min_area_fraction * area]
-    if len(keep_labels) == 1:
-        return labels == keep_labels[0]
-    keep = np.zeros(n, dtype=bool)
-    keep[keep_labels] = True
-    return keep[labels]
+    if 1 <= len(keep_labels) <= 2:  # a comparison per label is cheaper than a look-up
+        np.equal(labels, keep_labels[0], out=out)
+        if len(keep_labels) == 2:
+            out |= labels == keep_labels[1]
+    elif len(keep_labels) > 2:
+        keep = np.zeros(n, dtype=bool)
+        keep[keep_labels] = True
+        np.take(keep, labels, out=out, mode="clip")  # labels are in range; "clip" is unbuffered
+    return out
 
 
 def _fill_small_holes(m: np.ndarray, max_area: float) -> None:
     """Set to 1, in place, the background regions of ``m`` (uint8 0/1) smaller than
     ``max_area`` px that do not touch its edge (4-connected background, so a hole is
-    enclosed by 8-connected foreground)."""
-    n, labels = cv2.connectedComponents(1 - m, connectivity=4)
-    if n <= 1:
+    enclosed by 8-connected foreground).
+
+    The background touching the edge is flood-filled (4-connected) from a background frame one
+    pixel wide around ``m``; what background is left is the holes, whose 4-connected components
+    (the same regions, with the same areas) are labelled only inside their bounding box.
+    """
+    h, w = m.shape
+    framed = np.zeros((h + 2, w + 2), np.uint8)
+    framed[1:-1, 1:-1] = m
+    cv2.floodFill(framed, None, (0, 0), 2, flags=4)
+    holes = np.equal(framed[1:-1, 1:-1], 0).view(np.uint8)
+    x, y, bw, bh = cv2.boundingRect(holes)
+    if bw == 0:
         return
-    area = np.bincount(labels.ravel(), minlength=n)
-    enclosed = np.ones(n, dtype=bool)
-    for edge in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
-        enclosed[edge] = False
-    small = enclosed & (area < max_area)
-    small[0] = False  # label 0 is the foreground itself
+    holes, target = holes[y:y + bh, x:x + bw], m[y:y + bh, x:x + bw]
+    count = cv2.countNonZero(holes)
+    if count < max_area:  # every hole is small
+        target |= holes
+        return
+    ltype = cv2.CV_16U if count < 65535 else cv2.CV_32S  # at most one label per hole pixel
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(holes, connectivity=4, ltype=ltype)
+    small = stats[:, cv2.CC_STAT_AREA] < max_area
+    small[0] = False  # label 0 is everything but the holes
     if small.any():
-        m[small[labels]] = 1
+        target[small[labels]] = 1
 
 
 class PlateSegmenter:
-    """Plate subtraction with the plate's filtering and float conversion cached.
+    """Plate subtraction with everything that depends only on the plate computed once.
+
+    The colour test is :func:`colour_foreground`'s, bit for bit, done in strips of rows with
+    OpenCV on the 8-bit channels: ``I . B`` and ``|I|^2`` are sums of products of 8-bit values
+    (exact in float32), the chromaticity test repeats :func:`colour_foreground`'s float32
+    operations, and the shadow and highlight tests, which depend on the image only through
+    ``I . B``, are two comparisons with per-pixel bounds found from the plate
+    (:func:`_brightness_bounds`).
 
     Parameters
     ----------
@@ -358,20 +480,58 @@ class PlateSegmenter:
         plate = check_rgb_image(plate, source="PlateSegmenter", field="plate")
         self.config = config
         self.shape = plate.shape
-        self._plate_u8 = _filtered(plate, config.median_px)
-        self._plate_f = self._plate_u8.astype(np.float32)
-        self._plate_norm2 = _channel_dot(self._plate_f, self._plate_f)
-        self._plate_inv_norm2 = 1.0 / np.maximum(self._plate_norm2, np.float32(1e-6))
-        self._plate_norm = np.sqrt(self._plate_norm2)
+        plate_u8 = _filtered(plate, config.median_px)
+        plate_f = plate_u8.astype(np.float32)
+        plate_norm2 = _channel_dot(plate_f, plate_f)
+        # (H, W) float32: 1 / |B|^2 and |B| (8-bit units), as colour_foreground forms them.
+        self._plate_inv_norm2 = 1.0 / np.maximum(plate_norm2, np.float32(1e-6))
+        # Three (H, W) uint8 planes of the filtered plate.
+        self._plate_planes = tuple(np.ascontiguousarray(plate_u8[..., c]) for c in range(3))
+        # (H, W) float32 whole numbers: darker than any shadow iff I . B < _darker_below,
+        # brighter than the plate iff I . B >= _brighter_from.
+        self._darker_below, self._brighter_from = _brightness_bounds(
+            cv2.transform(plate_f, _SUM3), plate_norm2, self._plate_inv_norm2, np.sqrt(plate_norm2),
+            config)
+        self._chroma2 = np.float32(config.chroma_threshold) ** 2
+        self._floor2 = np.float32(config.chroma_floor) ** 2
 
     def raw(self, image: np.ndarray) -> np.ndarray:
-        """Per-pixel foreground before clean-up, (H, W) bool."""
+        """Per-pixel foreground before clean-up, (H, W) bool (:func:`colour_foreground`'s mask)."""
         image = check_rgb_image(image, source="PlateSegmenter", field="image")
         if image.shape != self.shape:
             raise InputError("PlateSegmenter", "image", f"shape {image.shape}",
                              f"the plate's shape {self.shape}")
-        return _colour_foreground_u8(_filtered(image, self.config.median_px), self._plate_u8,
-                                     self._plate_inv_norm2, self._plate_norm, self.config)
+        image = _filtered(image, self.config.median_px)
+        h, w = self.shape[:2]
+        rows = max(1, min(h, _STRIP_PX // w))
+        out = np.empty((h, w), dtype=bool)
+        # Per-strip scratch, reused strip after strip: three uint8 channel planes, three float32
+        # images (I . B, |I|^2 then the chromaticity threshold, the colour distortion) and a flag.
+        planes = [np.empty((rows, w), np.uint8) for _ in range(3)]
+        dot_buf, norm2_buf, cd2_buf = (np.empty((rows, w), np.float32) for _ in range(3))
+        flag_buf = np.empty((rows, w), dtype=bool)
+        p0, p1, p2 = self._plate_planes
+        for y0 in range(0, h, rows):
+            y1 = min(h, y0 + rows)
+            n = y1 - y0
+            i0, i1, i2 = cv2.split(image[y0:y1], [q[:n] for q in planes])
+            dot = cv2.multiply(i0, p0[y0:y1], dst=dot_buf[:n], dtype=cv2.CV_32F)
+            dot = cv2.accumulateProduct(i1, p1[y0:y1], dot)
+            dot = cv2.accumulateProduct(i2, p2[y0:y1], dot)
+            norm2 = cv2.multiply(i0, i0, dst=norm2_buf[:n], dtype=cv2.CV_32F)
+            norm2 = cv2.accumulateSquare(i1, norm2)
+            norm2 = cv2.accumulateSquare(i2, norm2)
+            cd2 = np.multiply(dot, self._plate_inv_norm2[y0:y1], out=cd2_buf[:n])  # alpha
+            cd2 *= dot
+            np.subtract(norm2, cd2, out=cd2)  # |I|^2 - alpha^2 |B|^2, as colour_foreground
+            threshold = np.multiply(norm2, self._chroma2, out=norm2)
+            np.maximum(threshold, self._floor2, out=threshold)
+            colour = np.greater(cd2, threshold, out=out[y0:y1])
+            flag = np.less(dot, self._darker_below[y0:y1], out=flag_buf[:n])
+            colour |= flag
+            np.greater_equal(dot, self._brighter_from[y0:y1], out=flag)
+            colour |= flag
+        return out
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         """Silhouette of ``image``, (H, W) bool; all False when nobody is in view."""

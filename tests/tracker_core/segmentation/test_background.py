@@ -239,3 +239,99 @@ def test_fast_colour_test_equals_the_float_colour_test():
             pf, imf = _as_float(plate, config.median_px), _as_float(image, config.median_px)
             expected = colour_foreground(imf, pf, _channel_dot(pf, pf), config)
             np.testing.assert_array_equal(PlateSegmenter(plate, config).raw(image), expected)
+
+
+def test_colour_test_done_in_many_strips_equals_the_float_colour_test(monkeypatch):
+    """PlateSegmenter.raw works a few rows at a time; strips of 3 rows (the last one of 1) give
+    the whole-image float colour test, for the defaults and for edge-case settings."""
+    from tracker_core.segmentation import background
+    from tracker_core.segmentation.background import _as_float, _channel_dot
+
+    rng = np.random.default_rng(13)
+    h, w = 37, 53
+    monkeypatch.setattr(background, "_STRIP_PX", 3 * w + 5)
+    plate = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+    plate[:5] = 0                      # black plate: |B| = 0
+    plate[5:9] = 255
+    plate[9:14] = (120, 120, 120)      # |B|^2 even: alpha = 0.5 falls on a whole I . B
+    scale = rng.uniform(0.2, 1.8, (h, w, 1))
+    image = np.clip(plate * scale + rng.normal(0, 6, (h, w, 3)), 0, 255).astype(np.uint8)
+    configs = [SegmentationConfig(), SegmentationConfig(median_px=0),
+               SegmentationConfig(median_px=0, noise_floor=0.0, chroma_floor=0.0,
+                                  highlight_max_ratio=1.0, shadow_min_ratio=0.99),
+               SegmentationConfig(median_px=0, chroma_threshold=1.2, noise_floor=40.0,
+                                  shadow_min_ratio=0.123, highlight_max_ratio=2.7)]
+    for config in configs:
+        pf, imf = _as_float(plate, config.median_px), _as_float(image, config.median_px)
+        expected = colour_foreground(imf, pf, _channel_dot(pf, pf), config)
+        np.testing.assert_array_equal(PlateSegmenter(plate, config).raw(image), expected)
+
+
+def test_brightness_bound_search_is_exact_whatever_the_guess():
+    """The per-pixel threshold search returns the first whole number where the test fails,
+    also where the guess is far off (the full search) or outside the range."""
+    from tracker_core.segmentation.background import _first_false
+
+    rng = np.random.default_rng(14)
+    n = 2000
+    top = rng.integers(1, 200_000, n).astype(np.float32)
+    answer = np.minimum(np.floor(rng.uniform(0, 1.01, n) * top), top).astype(np.float32)
+    near = answer + rng.integers(-1, 2, n)
+    guess = np.round(np.where(np.arange(n) % 2 == 0, near, rng.uniform(-3e5, 3e5, n))).astype(np.float32)
+
+    def holds(d, index):
+        return d < (answer if index is None else answer[index])
+
+    np.testing.assert_array_equal(_first_false(holds, guess, top), answer)
+
+
+def test_hole_filling_fills_small_enclosed_holes_only():
+    """Small holes, also a 4-connected pocket reached from outside only diagonally, are filled;
+    a large hole and a notch open to the image edge stay background."""
+    raw = np.zeros((60, 80), bool)
+    raw[0:45, 5:55] = True               # touches the top edge
+    raw[0:4, 20:23] = False              # notch open to the edge: not a hole
+    raw[30:40, 30:40] = False            # 100 px hole: too large
+    raw[10:12, 10:12] = False            # 4 px hole
+    raw[20:26, 40:46] = False            # 36 px hole
+    raw[44, 5] = False                   # a bottom-left corner pixel: outer background
+    raw[43, 6] = raw[42, 7] = False      # a diagonal chain from it: three 1 px holes
+    cfg = SegmentationConfig(open_px=0, close_px=0, max_hole_area_fraction=0.01,
+                             min_area_fraction=0.01, max_components=4)
+    # 0.01 * 4800 = 48 px: the holes of 1, 4 and 36 px are filled (together 43 px, and the
+    # 100 px hole makes 143 px of holes: each one is measured on its own).
+    expected = np.zeros((60, 80), bool)
+    expected[0:45, 5:55] = True
+    expected[0:4, 20:23] = False
+    expected[30:40, 30:40] = False
+    expected[44, 5] = False
+    np.testing.assert_array_equal(clean_mask(raw, cfg), expected)
+    # Without the large hole, all holes are small: the same fill.
+    raw[30:40, 30:40] = True
+    expected[30:40, 30:40] = True
+    np.testing.assert_array_equal(clean_mask(raw, cfg), expected)
+
+
+def test_the_largest_components_are_kept_up_to_max_components():
+    """Four people-sized blocks of 400, 300, 200 and 100 px: the largest ones are kept, as many
+    as max_components allows and only those of at least min_area_fraction of the image."""
+    raw = np.zeros((100, 120), bool)
+    blocks = [(slice(5, 25), slice(5, 25)),      # 400 px
+              (slice(5, 20), slice(40, 60)),     # 300 px
+              (slice(50, 60), slice(5, 25)),     # 200 px
+              (slice(70, 80), slice(70, 80))]    # 100 px
+    for b in blocks:
+        raw[b] = True
+    masks = []
+    for keep in range(5):
+        m = np.zeros_like(raw)
+        for b in blocks[:keep]:
+            m[b] = True
+        masks.append(m)
+    bare = dict(open_px=0, close_px=0, max_hole_area_fraction=0.0)
+    for k in (1, 2, 3, 4):
+        out = clean_mask(raw, SegmentationConfig(**bare, min_area_fraction=0.0, max_components=k))
+        np.testing.assert_array_equal(out, masks[k])
+    # 250 / 12000 px: only the 400 and 300 px blocks are large enough, whatever max_components.
+    out = clean_mask(raw, SegmentationConfig(**bare, min_area_fraction=250 / 12000, max_components=4))
+    np.testing.assert_array_equal(out, masks[2])
