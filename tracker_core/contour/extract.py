@@ -22,6 +22,7 @@ there.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -151,17 +152,40 @@ def extract_contour(mask: np.ndarray, *, include_holes: bool = True,
         Closed curves through boundary-pixel centres, (u, v) px, longest first.
     contour_mask : ndarray of shape (H, W) and dtype bool
         The pixels the polylines pass through.
+
+    Notes
+    -----
+    Only the silhouette's bounding box grown by one pixel (clipped to the image) is traced,
+    with the box's offset added back: a ring of background (or the image border, where the
+    box reaches it) surrounds the silhouette as in the whole image, and the raster order of
+    its pixels is the same, so the curves and their order are those of the whole image.
     """
     mask = check_mask(mask, source="extract_contour")
     mode = cv2.RETR_LIST if include_holes else cv2.RETR_EXTERNAL
-    found, _ = cv2.findContours(np.ascontiguousarray(mask).view(np.uint8), mode,
-                                cv2.CHAIN_APPROX_NONE)
+    contour_mask = np.zeros(mask.shape, dtype=bool)
+    r0, r1, c0, c1 = _box(mask, 1)
+    if r1 <= r0:
+        return [], contour_mask
+    found, _ = cv2.findContours(np.ascontiguousarray(mask[r0:r1, c0:c1]).view(np.uint8), mode,
+                                cv2.CHAIN_APPROX_NONE, offset=(int(c0), int(r0)))
     polylines = [c.reshape(-1, 2).astype(np.float64) for c in found if len(c) >= min_points]
     polylines.sort(key=len, reverse=True)
-    contour_mask = np.zeros(mask.shape, dtype=bool)
     for p in polylines:
         contour_mask[p[:, 1].astype(np.intp), p[:, 0].astype(np.intp)] = True
     return polylines, contour_mask
+
+
+def _box(mask: np.ndarray, margin: int, align: int = 1) -> tuple[int, int, int, int]:
+    """Rows ``r0:r1``, columns ``c0:c1`` of the bounding box of ``mask`` grown by ``margin``
+    px and clipped to the image, ``c0`` rounded down to a multiple of ``align`` and ``c1`` up
+    (or to ``W``); ``(0, 0, 0, 0)`` for an empty mask."""
+    x, y, bw, bh = cv2.boundingRect(mask.view(np.uint8))
+    if bw == 0 or bh == 0:
+        return 0, 0, 0, 0
+    h, w = mask.shape
+    c0 = max(0, x - margin) // align * align
+    c1 = min(w, -(-(x + bw + margin) // align) * align)
+    return max(0, y - margin), min(h, y + bh + margin), c0, c1
 
 
 def fill_holes(mask: np.ndarray) -> np.ndarray:
@@ -190,12 +214,28 @@ def phi_from_mask(mask: np.ndarray, *, smooth_px: float = 1.0) -> np.ndarray:
     -------
     phi : ndarray of shape (H, W) and dtype float64
         ``1/2 - (G * mask)``: in [-1/2, 1/2], negative inside, positive outside.
+
+    Notes
+    -----
+    ``G * mask`` (``cv2.GaussianBlur``, float32, edges replicated) is exactly 0 farther than
+    the kernel's radius from the mask, so the blur runs on the mask's bounding box grown by
+    more than that radius: there the replicated edge holds zeros, as the image does. The
+    box's columns start and end on multiples of 32 px (or at the image's right edge), so
+    each pixel has the same place in OpenCV's vectorised row loops as in the whole image
+    (a box ending elsewhere can differ from the whole image's blur by float32 rounding in
+    its last few columns, which fall into the scalar tail of the loop).
     """
     mask = check_mask(mask, source="phi_from_mask")
-    m = mask.astype(np.float32)
+    phi = np.full(mask.shape, 0.5)
+    margin = math.ceil(4.0 * smooth_px) + 3 if smooth_px > 0 else 0   # > OpenCV's float radius
+    r0, r1, c0, c1 = _box(mask, margin, align=32)
+    if r1 <= r0:
+        return phi
+    m = mask[r0:r1, c0:c1].astype(np.float32)
     if smooth_px > 0:
         m = cv2.GaussianBlur(m, (0, 0), smooth_px, borderType=cv2.BORDER_REPLICATE)
-    return np.subtract(0.5, m, dtype=np.float64)  # = 0.5 - float64(m), one pass
+    np.subtract(0.5, m, out=phi[r0:r1, c0:c1], dtype=np.float64)  # = 0.5 - float64(m)
+    return phi
 
 
 def contour_from_silhouette(mask: np.ndarray, config: ContourConfig = ContourConfig()) -> Contour:

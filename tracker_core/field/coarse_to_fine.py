@@ -36,7 +36,13 @@ up-sampling rounds the cone of ``|T|`` by up to ``f / sqrt 2``.
 
 Cost: the fine march scales with the band's area (the ``2 reach`` wide strip along the
 contour) plus a small per-pixel cost over its bounding box, the coarse ones with
-``H W / f^2``; the full grid marches all ``H W`` pixels.
+``H W / f^2``; the full grid marches all ``H W`` pixels. Everything else is limited to the
+bounding box of the silhouette (``phi <= 0``) or of the fine region, except one comparison
+``phi <= 0`` over the image and writing the full-size ``T`` and band mask: block fractions
+outside the silhouette's box are 0, the inside march runs on the bounding box of its free
+cells (its obstacle, one cell wider, cuts it off from the rest of the grid), and scikit-fmm
+is called without its masked-array wrapper (:func:`~tracker_core.field.fmm.march_raw`).
+These change no value.
 """
 
 from __future__ import annotations
@@ -47,7 +53,7 @@ import cv2
 import numpy as np
 
 from tracker_core.errors import InputError
-from tracker_core.field.fmm import check_phi, has_zero_level, march
+from tracker_core.field.fmm import UNREACHED, check_phi, has_zero_level, march_raw, obstacle_flags
 
 __all__ = ["coarse_to_fine_distance", "march_coarse_to_fine", "fine_region"]
 
@@ -82,9 +88,30 @@ def fine_region(phi: np.ndarray, *, reach_px: float, coarse_factor: int) -> np.n
 
 def _inside_fraction(phi: np.ndarray, f: int) -> np.ndarray:
     """Fraction of each f x f block with ``phi <= 0``, (ceil(H / f), ceil(W / f)) float32."""
-    nonpos = _pad_to_multiple((phi <= 0).view(np.uint8).astype(np.float32), f)
-    hc, wc = nonpos.shape[0] // f, nonpos.shape[1] // f
-    return cv2.resize(nonpos, (wc, hc), interpolation=cv2.INTER_AREA)
+    return _fraction_of(np.less_equal(phi, 0.0), f)
+
+
+def _fraction_of(nonpos: np.ndarray, f: int,
+                 rect: tuple[int, int, int, int] | None = None) -> np.ndarray:
+    """Fraction of each f x f block of the (H, W) bool ``nonpos`` that is True.
+
+    Computed on the blocks of the bounding box of ``nonpos`` only (``rect``, as
+    ``cv2.boundingRect`` gives it, if the caller has it); the others are 0. An INTER_AREA
+    block mean of 0/1 values is an exact count times one rounding of ``1 / f^2`` whichever
+    block it is, so this equals the mean over the whole (edge-replicated) image.
+    """
+    h, w = nonpos.shape
+    hc, wc = -(-h // f), -(-w // f)
+    frac = np.zeros((hc, wc), np.float32)
+    x, y, bw, bh = cv2.boundingRect(nonpos.view(np.uint8)) if rect is None else rect
+    if bw == 0 or bh == 0:
+        return frac
+    i0, i1 = y // f, -(-(y + bh) // f)
+    j0, j1 = x // f, -(-(x + bw) // f)
+    crop = nonpos[i0 * f:min(h, i1 * f), j0 * f:min(w, j1 * f)].view(np.uint8).astype(np.float32)
+    frac[i0:i1, j0:j1] = cv2.resize(_pad_to_multiple(crop, f), (j1 - j0, i1 - i0),
+                                    interpolation=cv2.INTER_AREA)
+    return frac
 
 
 def _region_of(frac: np.ndarray, *, reach_px: float, coarse_factor: int) -> np.ndarray:
@@ -101,21 +128,51 @@ def _region_of(frac: np.ndarray, *, reach_px: float, coarse_factor: int) -> np.n
     return cv2.dilate(contour.view(np.uint8), grow).astype(bool)
 
 
+def _extrapolated_ring(d: np.ndarray) -> np.ndarray:
+    """``d`` (float32, at least 2 x 2) with one ring of linearly extrapolated cells."""
+    p = np.empty((d.shape[0] + 2, d.shape[1] + 2), np.float32)
+    p[1:-1, 1:-1] = d
+    p[0, 1:-1] = 2 * d[0] - d[1]
+    p[-1, 1:-1] = 2 * d[-1] - d[-2]
+    p[:, 0] = 2 * p[:, 1] - p[:, 2]
+    p[:, -1] = 2 * p[:, -2] - p[:, -3]
+    return p
+
+
 def _upsample_extrapolated(d: np.ndarray, f: int, shape: tuple[int, int]) -> np.ndarray:
-    """Bilinear up-sampling by ``f`` with cell centres at ``f i + (f - 1) / 2``, cropped to shape."""
+    """Bilinear up-sampling by ``f`` with cell centres at ``f i + (f - 1) / 2``, cropped to shape.
+
+    The reference is ``cv2.resize`` (INTER_LINEAR) of ``d`` with one ring of linearly
+    extrapolated cells, cropped by ``f`` px on every side, so the border pixels are not
+    clamped. When ``f`` is a power of two and ``shape`` is the grid's size times ``f``,
+    the same values are made without the (H + 2 f) x (W + 2 f) intermediate: a power of
+    two makes every pixel's source position and weights exact, hence the same on the
+    padded and the plain grid, so the plain grid's resize is the reference except in the
+    ``f`` px strips along the border, which are taken from resizes of the 3-cell-wide
+    border strips of the padded grid.
+    """
     d = d.astype(np.float32)
-    if d.shape[0] >= 2 and d.shape[1] >= 2:
-        # One ring of linearly extrapolated cells, so the border pixels are not clamped.
-        p = np.empty((d.shape[0] + 2, d.shape[1] + 2), np.float32)
-        p[1:-1, 1:-1] = d
-        p[0, 1:-1] = 2 * d[0] - d[1]
-        p[-1, 1:-1] = 2 * d[-1] - d[-2]
-        p[:, 0] = 2 * p[:, 1] - p[:, 2]
-        p[:, -1] = 2 * p[:, -2] - p[:, -3]
+    hc, wc = d.shape
+    if hc < 2 or wc < 2:
+        up = cv2.resize(d, (wc * f, hc * f), interpolation=cv2.INTER_LINEAR)
+        return np.ascontiguousarray(up[: shape[0], : shape[1]])
+    p = _extrapolated_ring(d)
+    h, w = shape
+    if f & (f - 1) or (h, w) != (hc * f, wc * f) or hc < 3 or wc < 3:
         up = cv2.resize(p, (p.shape[1] * f, p.shape[0] * f), interpolation=cv2.INTER_LINEAR)
-        return np.ascontiguousarray(up[f:f + shape[0], f:f + shape[1]])
-    up = cv2.resize(d, (d.shape[1] * f, d.shape[0] * f), interpolation=cv2.INTER_LINEAR)
-    return np.ascontiguousarray(up[: shape[0], : shape[1]])
+        return np.ascontiguousarray(up[f:f + h, f:f + w])
+    T = cv2.resize(d, (w, h), interpolation=cv2.INTER_LINEAR)
+    # In the resize of a 3-cell strip of the padded grid, output rows (columns) f .. 2f - 1
+    # belong to its middle cell, the image's first (last) cell row (column): they are the
+    # reference's first (last) f image rows (columns), interpolated within the strip.
+    wide, tall = (w + 2 * f, 3 * f), (3 * f, h + 2 * f)
+    T[:f] = cv2.resize(p[:3], wide, interpolation=cv2.INTER_LINEAR)[f:2 * f, f:f + w]
+    T[-f:] = cv2.resize(p[-3:], wide, interpolation=cv2.INTER_LINEAR)[f:2 * f, f:f + w]
+    T[:, :f] = cv2.resize(np.ascontiguousarray(p[:, :3]), tall,
+                          interpolation=cv2.INTER_LINEAR)[f:f + h, f:2 * f]
+    T[:, -f:] = cv2.resize(np.ascontiguousarray(p[:, -3:]), tall,
+                           interpolation=cv2.INTER_LINEAR)[f:f + h, f:2 * f]
+    return T
 
 
 def _march_side(psi: np.ndarray, *, obstacle: np.ndarray, f: int, order: int) -> np.ndarray:
@@ -123,7 +180,12 @@ def _march_side(psi: np.ndarray, *, obstacle: np.ndarray, f: int, order: int) ->
 
     Where no cell lies beyond the level (``psi <= 0`` everywhere off the obstacle) there is
     nothing to march: every such cell is within the fine band and ``psi`` itself, the
-    signed offset from the level, is returned.
+    signed offset from the level, is returned. Otherwise obstacle (and unreached) cells
+    hold the shift below (0 unless the blob is tiny); the callers read only free cells.
+
+    The march runs on the bounding box of the free cells grown by one cell: the cells cut
+    off are obstacle cells beyond an obstacle ring, which no free cell reaches, so the values
+    are those of the march over the whole grid.
     """
     free = ~obstacle
     if not (psi[free] > 0).any():
@@ -131,8 +193,17 @@ def _march_side(psi: np.ndarray, *, obstacle: np.ndarray, f: int, order: int) ->
     # A blob smaller than a cell may have no cell centre within the seed level: start from
     # the nearest cell instead (an error below one cell, only for such tiny silhouettes).
     shift = max(float(psi[free].min()), 0.0)
-    d, _ = march(psi - shift, dx=float(f), order=order, narrow_px=0.0,
-                 obstacle=obstacle if obstacle.any() else None)
+    rows = np.flatnonzero(free.any(axis=1))
+    cols = np.flatnonzero(free.any(axis=0))
+    r0, r1 = max(0, rows[0] - 1), min(psi.shape[0], rows[-1] + 2)
+    c0, c1 = max(0, cols[0] - 1), min(psi.shape[1], cols[-1] + 2)
+    sub = psi[r0:r1, c0:c1] - shift if shift else np.ascontiguousarray(psi[r0:r1, c0:c1])
+    blocked = obstacle[r0:r1, c0:c1]
+    flag = obstacle_flags(blocked) if blocked.any() else None
+    d_sub = march_raw(sub, dx=float(f), order=order, narrow_px=0.0, flag=flag)
+    d = np.zeros(psi.shape)
+    d[r0:r1, c0:c1] = d_sub
+    d[d == UNREACHED] = 0.0
     return d + shift
 
 
@@ -186,16 +257,20 @@ def coarse_to_fine_distance(
     if reach - (f - 1) * math.sqrt(2.0) <= 0.5:
         raise InputError("coarse_to_fine_distance", "band_px + blend_px", f"{reach} px",
                          f"> {(f - 1) * math.sqrt(2.0) + 0.5:.2f} px for coarse_factor {f}")
-    return march_coarse_to_fine(phi, phi < 0, band_px=float(band_px), blend_px=float(blend_px),
+    return march_coarse_to_fine(phi, band_px=float(band_px), blend_px=float(blend_px),
                                 coarse_factor=f, order=order)
 
 
-def march_coarse_to_fine(phi: np.ndarray, inside: np.ndarray, *, band_px: float, blend_px: float,
-                         coarse_factor: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+def march_coarse_to_fine(phi: np.ndarray, *, band_px: float, blend_px: float,
+                         coarse_factor: int, order: int, nonpos: np.ndarray | None = None,
+                         nonpos_rect: tuple[int, int, int, int] | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`coarse_to_fine_distance` without the input checks, for callers that made them.
 
-    ``phi`` is C-contiguous float64 with a zero level, ``inside`` is ``phi < 0``, and the
-    parameters are valid (as :class:`~tracker_core.field.config.FieldConfig` ensures).
+    ``phi`` is C-contiguous (H, W) float64 with a zero level, and the parameters are valid
+    (as :class:`~tracker_core.field.config.FieldConfig` ensures). ``nonpos``, ``phi <= 0``
+    ((H, W) bool), and ``nonpos_rect``, its ``cv2.boundingRect`` ``(x, y, w, h)``, may be
+    passed if the caller has them. Returns ``(T, band_mask)`` as there.
     """
     f = coarse_factor
     h, w = phi.shape
@@ -203,19 +278,26 @@ def march_coarse_to_fine(phi: np.ndarray, inside: np.ndarray, *, band_px: float,
     seed = reach - (f - 1) * math.sqrt(2.0)
 
     # 1-2. Fine march on the bounding box of the fine region, the rest of the box an obstacle.
-    frac = _inside_fraction(phi, f)
+    frac = _fraction_of(np.less_equal(phi, 0.0) if nonpos is None else nonpos, f, nonpos_rect)
     region = _region_of(frac, reach_px=reach, coarse_factor=f)
     rows = np.flatnonzero(region.any(axis=1))
     cols = np.flatnonzero(region.any(axis=0))
     b0, b1, a0, a1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1     # block ranges
     r0, r1, c0, c1 = b0 * f, min(h, b1 * f), a0 * f, min(w, a1 * f)  # pixel ranges
     sub = region[b0:b1, a0:a1]
-    obstacle = None
+    flag = None
     if not sub.all():
-        obstacle = ~np.repeat(np.repeat(sub, f, axis=0), f, axis=1)[: r1 - r0, : c1 - c0]
-    fine, reached = march(np.ascontiguousarray(phi[r0:r1, c0:c1]), dx=1.0, order=order,
-                          narrow_px=reach, obstacle=obstacle)
-    fine = fine.astype(np.float32)
+        # The obstacle's flags, each block repeated f x f times (then cropped to the image).
+        blocks = np.where(sub, np.int64(0), np.int64(3))
+        nb, na = blocks.shape
+        flag = np.broadcast_to(blocks[:, None, :, None], (nb, f, na, f)).reshape(nb * f, na * f)
+        if flag.shape != (r1 - r0, c1 - c0):
+            flag = np.ascontiguousarray(flag[: r1 - r0, : c1 - c0])
+    phi_box = np.ascontiguousarray(phi[r0:r1, c0:c1])
+    fine64 = march_raw(phi_box, dx=1.0, order=order, narrow_px=reach, flag=flag)
+    reached = fine64 != UNREACHED
+    fine64[~reached] = 0.0
+    fine = fine64.astype(np.float32)
     fine_abs = np.abs(fine)
     # skfmm may leave tentative (upper-bound) values beyond the narrow band: drop them.
     known = reached & (fine_abs <= reach)
@@ -223,8 +305,7 @@ def march_coarse_to_fine(phi: np.ndarray, inside: np.ndarray, *, band_px: float,
     # 3. Coarse marches from the fine levels T = +seed and T = -seed. Blocks outside the
     # box hold no pixel within reach: they are pure, with |T| beyond the cap.
     cap = np.float32(reach + f)
-    inside_box = inside[r0:r1, c0:c1]
-    signed = np.where(inside_box, -cap, cap)
+    signed = np.where(phi_box < 0, -cap, cap)
     np.copyto(signed, fine, where=known)
     mean = np.where(frac > 0.5, -cap, cap).astype(np.float32)
     mean[b0:b1, a0:a1] = cv2.resize(_pad_to_multiple(signed, f), (a1 - a0, b1 - b0),

@@ -11,6 +11,13 @@ smoothed over here and nowhere else:
   front (:func:`has_zero_level`) and reported as an :class:`~tracker_core.errors.InputError`;
 - it wants C-contiguous float64 input and marks obstacles through a masked array.
 
+The march itself is scikit-fmm's C routine ``skfmm.cfmm.cFastMarcher``, called directly with
+the arrays ``skfmm.distance`` would build (int64 point flags, obstacles flagged ``MASK``; an
+all-zero int64 extension mask; unreached points come back as ``sys.float_info.max``).
+That skips the wrapper's full-size masked-array temporaries; the values are the same
+function's on the same input. A one-off check at import compares the two on a small grid
+and falls back to ``skfmm.distance`` if the private routine is missing or differs.
+
 Sign convention: ``T`` has the sign of ``phi``; with ``phi < 0`` inside the silhouette,
 ``T`` is negative inside and positive outside, and the zero level of ``phi`` is located
 with sub-pixel accuracy by linear interpolation between neighbouring pixels.
@@ -18,12 +25,15 @@ with sub-pixel accuracy by linear interpolation between neighbouring pixels.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import skfmm
 
 from tracker_core.errors import InputError
 
-__all__ = ["signed_distance", "march", "has_zero_level", "check_phi", "check_phi_range"]
+__all__ = ["signed_distance", "march", "march_raw", "has_zero_level", "check_phi", "check_phi_range",
+           "check_phi_finite", "obstacle_flags", "UNREACHED"]
 
 
 def check_phi(phi: np.ndarray, *, source: str) -> np.ndarray:
@@ -45,16 +55,28 @@ def check_phi_range(phi: np.ndarray, *, source: str) -> tuple[np.ndarray, float,
     The finiteness test reads the extremes (NaN propagates through both, an infinity is one
     of them), so the array is scanned twice instead of three times.
     """
+    phi = _as_phi(phi, source=source)
+    lo, hi = float(phi.min()), float(phi.max())
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise InputError(source, "phi", "contains NaN or infinity", "finite values")
+    return phi, lo, hi
+
+
+def check_phi_finite(phi: np.ndarray, *, source: str) -> np.ndarray:
+    """:func:`check_phi` without the extremes: one pass over the values instead of two."""
+    phi = _as_phi(phi, source=source)
+    if not np.isfinite(phi).all():
+        raise InputError(source, "phi", "contains NaN or infinity", "finite values")
+    return phi
+
+
+def _as_phi(phi: np.ndarray, *, source: str) -> np.ndarray:
     phi = np.asarray(phi)
     if phi.ndim != 2 or phi.shape[0] < 2 or phi.shape[1] < 2:
         raise InputError(source, "phi", f"shape {phi.shape}", "(H, W) with H, W >= 2")
     if not (np.issubdtype(phi.dtype, np.floating) or np.issubdtype(phi.dtype, np.integer)):
         raise InputError(source, "phi", f"dtype {phi.dtype}", "a real (float) dtype")
-    phi = np.ascontiguousarray(phi, dtype=np.float64)
-    lo, hi = float(phi.min()), float(phi.max())
-    if not (np.isfinite(lo) and np.isfinite(hi)):
-        raise InputError(source, "phi", "contains NaN or infinity", "finite values")
-    return phi, lo, hi
+    return np.ascontiguousarray(phi, dtype=np.float64)
 
 
 def has_zero_level(phi: np.ndarray) -> bool:
@@ -131,13 +153,93 @@ def march(phi: np.ndarray, *, dx: float, order: int, narrow_px: float,
     ``phi`` is C-contiguous float64 with a zero level outside ``obstacle``;
     ``narrow_px = 0`` means no narrow band. Returns ``(T, reached)`` as there.
     """
-    arg = phi if obstacle is None else np.ma.MaskedArray(phi, obstacle)
+    flag = None if obstacle is None else obstacle_flags(obstacle)
+    T = march_raw(phi, dx=dx, order=order, narrow_px=narrow_px, flag=flag)
+    reached = T != UNREACHED
+    if reached.all():
+        return T, np.ones(phi.shape, dtype=bool)
+    T[~reached] = 0.0
+    return T, reached
+
+
+_MASK_FLAG = 3          # skfmm.pfmm.MASK: a point the front must not enter
+UNREACHED = sys.float_info.max
+"""The value scikit-fmm's C routine leaves at masked and unreached points."""
+
+
+def obstacle_flags(obstacle: np.ndarray) -> np.ndarray:
+    """scikit-fmm's point flags for an obstacle mask, (H, W) int64 (MASK on the obstacle)."""
+    flag = obstacle.astype(np.int64)
+    flag *= _MASK_FLAG
+    return flag
+
+
+def _march_direct(phi: np.ndarray, *, dx: float, order: int, narrow_px: float,
+                  flag: np.ndarray | None) -> np.ndarray:
+    if flag is None:
+        flag = np.zeros(phi.shape, np.int64)
+    dxs = np.full(phi.ndim, float(dx))
+    ext_mask = np.zeros(phi.shape, np.int64)
+    # (phi, dx, flag, speed, ext_mask, self_test, mode DISTANCE, order, narrow, periodic)
+    return _cFastMarcher(phi, dxs, flag, None, ext_mask, 0, 0, int(order), float(narrow_px), 0)
+
+
+def _march_wrapped(phi: np.ndarray, *, dx: float, order: int, narrow_px: float,
+                   flag: np.ndarray | None) -> np.ndarray:
+    arg = phi if flag is None else np.ma.MaskedArray(phi, flag == _MASK_FLAG)
     d = skfmm.distance(arg, dx=dx, order=order, narrow=narrow_px)
     if isinstance(d, np.ma.MaskedArray):
-        reached = ~np.ma.getmaskarray(d)
-        T = np.ma.getdata(d).astype(np.float64, copy=False)
-        T[~reached] = 0.0
-    else:
-        reached = np.ones(phi.shape, dtype=bool)
-        T = np.asarray(d, dtype=np.float64)
-    return T, reached
+        T = np.ma.getdata(d).astype(np.float64)
+        T[np.ma.getmaskarray(d)] = UNREACHED
+        return T
+    return np.asarray(d, dtype=np.float64)
+
+
+def march_raw(phi: np.ndarray, *, dx: float, order: int, narrow_px: float,
+              flag: np.ndarray | None = None) -> np.ndarray:
+    """One Fast March, scikit-fmm's values as they come.
+
+    Parameters
+    ----------
+    phi : ndarray of shape (H, W) and dtype float64, C-contiguous
+        Level-set function with a zero level outside the obstacle.
+    dx : float
+        Grid spacing.
+    order : {1, 2}
+        Stencil order.
+    narrow_px : float
+        Narrow-band half-width in the unit of ``dx``, 0 for none.
+    flag : ndarray of shape (H, W) and dtype int64, optional
+        :func:`obstacle_flags` of the obstacle; **overwritten** by the march.
+
+    Returns
+    -------
+    T : ndarray of shape (H, W) and dtype float64
+        Signed distance; ``sys.float_info.max`` at obstacle and unreached points.
+    """
+    return _march(phi, dx=dx, order=order, narrow_px=narrow_px, flag=flag)
+
+
+def _select_march():
+    """The direct call when it reproduces ``skfmm.distance`` on a small test grid."""
+    try:
+        vv, uu = np.mgrid[:12, :13]
+        phi = np.hypot(uu - 6.3, vv - 5.7) - 3.1
+        obstacle = (uu > 10) | (vv < 1)
+        for order, narrow, obst in ((2, 0.0, None), (2, 2.5, obstacle), (1, 0.0, obstacle)):
+            flag = None if obst is None else obstacle_flags(obst)
+            a = _march_direct(phi, dx=2.0, order=order, narrow_px=narrow, flag=flag)
+            flag = None if obst is None else obstacle_flags(obst)
+            b = _march_wrapped(phi, dx=2.0, order=order, narrow_px=narrow, flag=flag)
+            if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and np.array_equal(a, b)):
+                return _march_wrapped
+        return _march_direct
+    except Exception:  # noqa: BLE001 - any failure of the private routine means: do not use it
+        return _march_wrapped
+
+
+try:
+    from skfmm.cfmm import cFastMarcher as _cFastMarcher
+except ImportError:  # pragma: no cover - depends on the installed scikit-fmm
+    _cFastMarcher = None
+_march = _march_wrapped if _cFastMarcher is None else _select_march()

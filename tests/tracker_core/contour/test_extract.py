@@ -103,3 +103,40 @@ def test_errors():
         extract_contour(np.zeros((10, 10), np.uint8))
     with pytest.raises(InputError, match=r"contour_from_silhouette: mask: shape \(10,\)"):
         contour_from_silhouette(np.zeros(10, bool))
+
+
+def crop_cases():
+    rng = np.random.default_rng(3)
+    for h, w in ((48, 70), (31, 200), (64, 20)):
+        vv, uu = np.mgrid[:h, :w]
+        yield f"blob {h}x{w}", np.hypot(uu - 0.4 * w, vv - 0.55 * h) < 0.3 * min(h, w)
+        yield f"border {h}x{w}", (uu < 3) | (vv >= h - 2) | ((uu - w + 5) ** 2 + (vv - 6) ** 2 < 20)
+        yield f"noise {h}x{w}", rng.random((h, w)) < 0.15
+    yield "one pixel", np.pad(np.ones((1, 1), bool), ((17, 30), (41, 9)))
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.6, 1.0, 2.5])
+@pytest.mark.parametrize("name, m", list(crop_cases()), ids=[n for n, _ in crop_cases()])
+def test_phi_is_the_whole_image_blur_though_computed_on_the_silhouette_box(name, m, sigma):
+    # phi = 1/2 - G * mask over the whole image, the definition.
+    blurred = m.astype(np.float32)
+    if sigma > 0:
+        blurred = cv2.GaussianBlur(blurred, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+    np.testing.assert_array_equal(phi_from_mask(m, smooth_px=sigma), 0.5 - blurred.astype(np.float64))
+
+
+@pytest.mark.parametrize("holes", [True, False])
+@pytest.mark.parametrize("name, m", list(crop_cases()), ids=[n for n, _ in crop_cases()])
+def test_tracing_the_silhouette_box_gives_the_whole_image_curves(name, m, holes):
+    found, _ = cv2.findContours(m.view(np.uint8).copy(), cv2.RETR_LIST if holes else cv2.RETR_EXTERNAL,
+                                cv2.CHAIN_APPROX_NONE)
+    expected = [c.reshape(-1, 2).astype(np.float64) for c in found if len(c) >= 3]
+    expected.sort(key=len, reverse=True)
+    polylines, contour_mask = extract_contour(m, include_holes=holes)
+    assert len(polylines) == len(expected)
+    for got, want in zip(polylines, expected):
+        np.testing.assert_array_equal(got, want)
+    want_mask = np.zeros(m.shape, bool)
+    for p in expected:
+        want_mask[p[:, 1].astype(int), p[:, 0].astype(int)] = True
+    np.testing.assert_array_equal(contour_mask, want_mask)

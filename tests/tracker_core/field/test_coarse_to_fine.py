@@ -175,3 +175,21 @@ def test_errors():
         coarse_to_fine_distance(disc_distance(), band_px=6.0, blend_px=3.0, coarse_factor=1)
     with pytest.raises(InputError, match="no zero level"):
         coarse_to_fine_distance(np.ones((20, 20)), **CFG)
+
+
+@pytest.mark.parametrize("f", [2, 3, 4, 8])
+@pytest.mark.parametrize("cells", [(5, 7), (30, 40)])
+def test_upsampling_reproduces_a_plane_up_to_the_border(f, cells):
+    # Bilinear interpolation with a linearly extrapolated ring is exact for a plane, at
+    # every pixel including the f / 2 px along the border (power-of-two f takes the path
+    # without the padded intermediate; others the padded one).
+    from tracker_core.field.coarse_to_fine import _upsample_extrapolated
+
+    hc, wc = cells
+    ii, jj = np.mgrid[:hc, :wc]
+    coarse = 3.0 * ii - 2.0 * jj + 1.5                     # at cell centres f i + (f - 1) / 2
+    vv, uu = np.mgrid[:hc * f, :wc * f]
+    plane = 3.0 * (vv - (f - 1) / 2) / f - 2.0 * (uu - (f - 1) / 2) / f + 1.5
+    up = _upsample_extrapolated(coarse, f, (hc * f, wc * f))
+    assert up.dtype == np.float32 and up.flags.c_contiguous and up.shape == plane.shape
+    np.testing.assert_allclose(up, plane, atol=1e-4 * (1 + np.abs(plane).max()))

@@ -192,3 +192,75 @@ def test_errors():
         field_difference_in_band(small, small)
     with pytest.raises(InputError, match="compute_distance_field: phi: dtype bool"):
         compute_distance_field(MASK)
+
+
+def quadratic_field(h=12, w=9):
+    """T = u^2 + 2 v^2 without gradient arrays: central differences computed on demand."""
+    vv, uu = np.mgrid[:h, :w]
+    T = (uu ** 2 + 2 * vv ** 2).astype(np.float32)
+    zeros = np.zeros((h, w), bool)
+    return DistanceField(T=T, Tx=None, Ty=None, contour_mask=zeros, band_mask=~zeros, backend="fmm")
+
+
+def test_gradient_without_arrays_is_central_differences():
+    h, w = 12, 9
+    field = quadratic_field(h, w)
+    vv, uu = np.mgrid[:h, :w]
+    # d(u^2)/du by central differences is exactly 2u inside; one-sided on the border:
+    # 1 - 0 = 1 at u = 0 and (w-1)^2 - (w-2)^2 = 2w - 3 at u = w - 1 (likewise for 2 v^2).
+    tx = (2 * uu).astype(np.float32)
+    tx[:, 0], tx[:, -1] = 1, 2 * w - 3
+    ty = (4 * vv).astype(np.float32)
+    ty[0], ty[-1] = 2, 2 * (2 * h - 3)
+    np.testing.assert_array_equal(field.Tx, tx)
+    np.testing.assert_array_equal(field.Ty, ty)
+    with pytest.raises(ValueError):
+        field.Tx[0, 0] = 1.0
+
+
+def test_sample_without_gradient_arrays_matches_the_analytic_interpolation():
+    h, w = 12, 9
+    field = quadratic_field(h, w)
+    pts = np.array([[3.25, 4.5], [0.0, 0.0], [0.5, 7.25], [w - 1.0, h - 1.0], [w - 1.5, 0.75],
+                    [-2.0, 3.0], [w + 3.0, h + 3.0], [4.0, h - 1.25]])
+    s = field.sample(pts)
+    u = np.clip(pts[:, 0], 0, w - 1)
+    v = np.clip(pts[:, 1], 0, h - 1)
+
+    def interp_1d(x, n, slope):
+        # Bilinear = linear along each axis of the central difference of slope * x^2:
+        # 2 slope x inside, with the one-sided values at x = 0 and x = n - 1.
+        x0 = np.minimum(np.floor(x), n - 2)
+        g = lambda k: np.where(k == 0, slope, np.where(k == n - 1, slope * (2 * n - 3), 2 * slope * k))
+        return g(x0) + (x - x0) * (g(x0 + 1) - g(x0))
+
+    np.testing.assert_allclose(s.grad[:, 0], interp_1d(u, w, 1.0), rtol=1e-12)
+    np.testing.assert_allclose(s.grad[:, 1], interp_1d(v, h, 2.0), rtol=1e-12)
+    # T: bilinear of u^2 + 2 v^2 = u^2 + 2 v^2 + (fu - fu^2) + 2 (fv - fv^2).
+    fu, fv = u - np.minimum(np.floor(u), w - 2), v - np.minimum(np.floor(v), h - 2)
+    np.testing.assert_allclose(s.T, u ** 2 + 2 * v ** 2 + fu - fu ** 2 + 2 * (fv - fv ** 2), rtol=1e-12)
+    # Same numbers as sampling the gradient arrays (computed on first access above).
+    explicit = DistanceField(T=field.T, Tx=field.Tx, Ty=field.Ty, contour_mask=field.contour_mask,
+                             band_mask=field.band_mask, backend="fmm")
+    again = quadratic_field(h, w).sample(pts)
+    np.testing.assert_array_equal(again.T, explicit.sample(pts).T)
+    np.testing.assert_array_equal(again.grad, explicit.sample(pts).grad)
+    assert again.grad.shape == (len(pts), 2) and again.T.dtype == np.float64
+
+
+def test_gradient_arrays_come_in_pairs():
+    T = np.zeros((4, 5), np.float32)
+    zeros = np.zeros((4, 5), bool)
+    with pytest.raises(InputError, match="DistanceField: Ty"):
+        DistanceField(T=T, Tx=T.copy(), Ty=None, contour_mask=zeros, band_mask=zeros, backend="fmm")
+    with pytest.raises(InputError, match=r"DistanceField: Tx: shape \(3, 5\)"):
+        DistanceField(T=T, Tx=T[:3].copy(), Ty=T.copy(), contour_mask=zeros, band_mask=zeros,
+                      backend="fmm")
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_phi_rejected(bad):
+    phi = phi_from_mask(MASK)
+    phi[7, 9] = bad
+    with pytest.raises(InputError, match="compute_distance_field: phi: contains NaN or infinity"):
+        compute_distance_field(phi)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -40,3 +41,36 @@ def test_single_inside_pixel():
 def test_no_boundary_rejected(value):
     with pytest.raises(InputError, match="signed_edt: phi: no inside/outside boundary"):
         signed_edt(np.full((5, 5), value))
+
+
+def brute_force_signed_edt(inside):
+    """d_out - d_in - 1/2 + inside, float32, from exact integer squared distances."""
+    pts = np.argwhere(np.ones(inside.shape, bool))
+    fg, bg = np.argwhere(inside), np.argwhere(~inside)
+    # Squared distance of every pixel to its nearest inside / outside pixel, exact integers.
+    d2_out = ((pts[:, None, :] - fg[None, :, :]) ** 2).sum(-1).min(1).reshape(inside.shape)
+    d2_in = ((pts[:, None, :] - bg[None, :, :]) ** 2).sum(-1).min(1).reshape(inside.shape)
+    T = np.sqrt(d2_out.astype(np.float32)) - np.sqrt(d2_in.astype(np.float32))
+    T -= np.float32(0.5)
+    T += inside
+    return T
+
+
+def shapes():
+    h, w = 23, 37
+    vv, uu = np.mgrid[:h, :w]
+    yield "disc", np.hypot(uu - 18.3, vv - 11.6) < 7.2
+    yield "touching borders", (uu < 6) | (vv > 19) | ((uu - 30) ** 2 + (vv - 4) ** 2 < 30)
+    ring = (np.hypot(uu - 12.0, vv - 12.0) < 9) & (np.hypot(uu - 12.0, vv - 12.0) > 4)
+    yield "ring and a dot", ring | ((uu == 33) & (vv == 20))
+    yield "almost everything", ~((uu == 20) & (vv == 11))
+
+
+@pytest.mark.parametrize("name, inside", list(shapes()), ids=[n for n, _ in shapes()])
+def test_exact_to_the_float32_rounding_of_the_true_distances(name, inside):
+    # The inside distances are computed on the silhouette's box only; every pixel is still
+    # the correctly rounded distance to the nearest pixel centre of the other side.
+    ipp = cv2.ipp.useIPP()
+    T = signed_edt(np.where(inside, -1.0, 1.0))
+    np.testing.assert_array_equal(T, brute_force_signed_edt(inside))
+    assert cv2.ipp.useIPP() == ipp        # OpenCV's IPP setting is left as it was

@@ -91,3 +91,22 @@ def test_errors():
         signed_distance(disc_distance(), order=3)
     with pytest.raises(InputError, match="obstacle"):
         signed_distance(disc_distance(), obstacle=np.zeros((3, 3), bool))
+
+
+@pytest.mark.parametrize("direct", [True, False], ids=["direct", "skfmm.distance"])
+def test_both_march_routes_give_the_known_values(monkeypatch, direct):
+    # The seam calls scikit-fmm's C routine directly when an import-time check passes and
+    # falls back to skfmm.distance otherwise; both must march the same.
+    from tracker_core.field import fmm
+
+    monkeypatch.setattr(fmm, "_march", fmm._march_direct if direct else fmm._march_wrapped)
+    phi = np.tile([-1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0], (4, 1))
+    T, reached = signed_distance(phi)                  # zero level at u = 2.5: T = u - 2.5
+    np.testing.assert_allclose(T, np.tile(np.arange(8) - 2.5, (4, 1)), atol=1e-12)
+    assert reached.all()
+    obstacle = np.zeros(phi.shape, bool)
+    obstacle[:, 7] = True
+    T, reached = signed_distance(phi, narrow_px=3.0, obstacle=obstacle)
+    np.testing.assert_array_equal(reached, np.tile([1, 1, 1, 1, 1, 1, 0, 0], (4, 1)).astype(bool))
+    np.testing.assert_allclose(T[:, :6], np.tile(np.arange(6) - 2.5, (4, 1)), atol=1e-12)
+    assert (T[~reached] == 0).all()
