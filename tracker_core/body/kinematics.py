@@ -12,6 +12,7 @@ operations (links of one tree depth are handled together).
 :func:`joint_axes_world` gives each DOF's world axis ``s`` and pivot, the quantities of the
 paper's Jacobian-transpose update ``dphi = s . M`` (METHOD.md, Eq. 6-11): a small rotation
 ``dq`` of DOF ``d`` moves every point ``p`` below it by ``dq * s_d x (p - pivot_d)``.
+:func:`forward_kinematics_with_axes` returns both from one evaluation of the tree.
 """
 
 from __future__ import annotations
@@ -164,12 +165,42 @@ def forward_kinematics(skeleton: Skeleton, dims: BodyDimensions, pose: Pose) -> 
     """
     c = _compile(skeleton, dims)
     rot, pos, _ = _solve(c, pose, skeleton.n_links, want_prefix=False)
+    return _kinematics(c, skeleton, rot, pos)
+
+
+def forward_kinematics_with_axes(skeleton: Skeleton, dims: BodyDimensions,
+                                 pose: Pose) -> tuple[Kinematics, np.ndarray, np.ndarray]:
+    """:func:`forward_kinematics` and :func:`joint_axes_world` from one evaluation of the tree.
+
+    Returns
+    -------
+    kinematics : Kinematics
+    axes_in_world, pivots_in_world : ndarray of shape (D, 3)
+        As :func:`joint_axes_world` returns them (the same values).
+    """
+    c = _compile(skeleton, dims)
+    rot, pos, prefixes = _solve(c, pose, skeleton.n_links, want_prefix=True)
+    return _kinematics(c, skeleton, rot, pos), *_axes(c, skeleton, rot, pos, prefixes)
+
+
+def _kinematics(c: _Compiled, skeleton: Skeleton, rot: np.ndarray, pos: np.ndarray) -> Kinematics:
     world_from_link = np.zeros((skeleton.n_links, 4, 4))
     world_from_link[:, :3, :3] = rot
     world_from_link[:, :3, 3:] = pos
     world_from_link[:, 3, 3] = 1.0
     markers = (rot[c.marker_link] @ c.marker_offsets + pos[c.marker_link])[:, :, 0]
     return Kinematics(world_from_link, pos[c.joint_child, :, 0], markers)
+
+
+def _axes(c: _Compiled, skeleton: Skeleton, rot: np.ndarray, pos: np.ndarray,
+          prefixes: list) -> tuple[np.ndarray, np.ndarray]:
+    frames = rot[c.dof_parent]
+    if prefixes:
+        stack = np.concatenate([np.broadcast_to(np.eye(3), (1, skeleton.n_joints, 3, 3)),
+                                np.stack(prefixes)])
+        frames = frames @ stack[c.dof_slot, c.dof_joint]
+    axes = (frames @ c.axes[:, :, None])[:, :, 0]
+    return axes, pos[c.dof_child, :, 0]
 
 
 def joint_axes_world(skeleton: Skeleton, dims: BodyDimensions,
@@ -186,10 +217,4 @@ def joint_axes_world(skeleton: Skeleton, dims: BodyDimensions,
     """
     c = _compile(skeleton, dims)
     rot, pos, prefixes = _solve(c, pose, skeleton.n_links, want_prefix=True)
-    frames = rot[c.dof_parent]
-    if prefixes:
-        stack = np.concatenate([np.broadcast_to(np.eye(3), (1, skeleton.n_joints, 3, 3)),
-                                np.stack(prefixes)])
-        frames = frames @ stack[c.dof_slot, c.dof_joint]
-    axes = (frames @ c.axes[:, :, None])[:, :, 0]
-    return axes, pos[c.dof_child, :, 0]
+    return _axes(c, skeleton, rot, pos, prefixes)

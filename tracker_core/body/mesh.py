@@ -7,7 +7,9 @@ ones, the head an ellipsoid on a neck capsule, the hands flat capsules and the f
 flat-soled rounded boxes. Components overlap at the joints but never share vertices, so every
 component, and the whole mesh, is closed with outward winding (positive volume).
 
-:class:`BodyMesh` stores each vertex in its own link frame; posing is one einsum per call.
+:class:`BodyMesh` stores each vertex in its own link frame; posing is one einsum per call
+(:meth:`BodyMesh.vertices`), or one small matrix product per link with the points one per
+column (:meth:`BodyMesh.vertices_t`, what the fit uses).
 The edge topology the occluding-contour search needs is precomputed: ``edges`` (E, 2) and
 ``edge_faces`` (E, 2), where ``edge_faces[e, 0]`` is the face that runs ``edges[e, 0] ->
 edges[e, 1]`` and ``edge_faces[e, 1]`` the one that runs back.
@@ -197,6 +199,15 @@ class BodyMesh:
     def __post_init__(self) -> None:
         homogeneous = np.hstack([self.vertices_in_link, np.ones((len(self.vertices_in_link), 1))])
         object.__setattr__(self, "_homogeneous", homogeneous)
+        # One point per column, for :meth:`vertices_t` (one small matrix product per link).
+        object.__setattr__(self, "_homogeneous_t", np.ascontiguousarray(homogeneous.T))
+        vl = np.asarray(self.vertex_link)
+        runs: tuple = ()
+        if vl.size and (np.diff(vl) >= 0).all():
+            starts = np.flatnonzero(np.r_[True, vl[1:] != vl[:-1]])
+            stops = np.r_[starts[1:], vl.size]
+            runs = tuple((int(vl[a]), int(a), int(b)) for a, b in zip(starts, stops))
+        object.__setattr__(self, "_vertex_runs", runs)
         for value in (*vars(self).values(),):
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
@@ -208,6 +219,25 @@ class BodyMesh:
         """Posed vertices, (V, 3) float64, metres, world."""
         frames = kin.world_from_link[self.vertex_link, :3, :]
         return np.einsum("vij,vj->vi", frames, self._homogeneous)
+
+    def vertices_t(self, kin: Kinematics, *, homogeneous: bool = False) -> np.ndarray:
+        """Posed vertices one per column, (3, V) float64, metres, world.
+
+        The same points as :meth:`vertices` (equal up to float rounding: one matrix product
+        per link when the vertices are stored link by link, as :func:`build_body_mesh`
+        stores them). With ``homogeneous`` (keyword-only), (4, V) with a last row of ones.
+        """
+        rows = 4 if homogeneous else 3
+        if not self._vertex_runs:
+            out = np.ones((rows, self.n_vertices))
+            out[:3] = self.vertices(kin).T
+            return out
+        frames = kin.world_from_link
+        out = np.empty((rows, self.n_vertices))
+        h = self._homogeneous_t
+        for link, a, b in self._vertex_runs:  # ~15 links, not vertices
+            np.matmul(frames[link, :rows, :], h[:, a:b], out=out[:, a:b])
+        return out
 
     def normals(self, kin: Kinematics) -> np.ndarray:
         """Posed unit vertex normals, (V, 3) float64, world."""

@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from tracker_core.body.dimensions import BodyDimensions
-from tracker_core.body.kinematics import Kinematics, forward_kinematics
+from tracker_core.body.kinematics import Kinematics, forward_kinematics, forward_kinematics_with_axes
 from tracker_core.body.mesh import BodyMesh, build_body_mesh
 from tracker_core.body.pose import Pose
 from tracker_core.body.skeleton import Skeleton
@@ -31,13 +31,18 @@ from tracker_core.errors import InputError
 from tracker_core.field.distance_field import DistanceField
 from tracker_core.fitting.config import N_ROOT, FitConfig
 from tracker_core.fitting.forces import ContourForces, contour_forces
-from tracker_core.fitting.least_squares import ResidualRows, least_squares_increment, pinhole_jacobian
+from tracker_core.fitting.least_squares import (
+    huber_weights,
+    pinhole_gradient_from_pixels_t,
+    pinhole_gradient_t,
+    solve_increment,
+)
 from tracker_core.fitting.model_contour import MeshTopology, ModelContour, project_model_contour
+from tracker_core.fitting.motion import MotionBasis, cross_t, link_moments_t
 from tracker_core.fitting.paper_update import (
     ForcePoints,
     Increment,
     apply_increment,
-    joint_moments,
     paper_increment,
 )
 from tracker_core.fitting.skin_forces import (
@@ -270,9 +275,19 @@ def _check(skeleton: Skeleton, bodies, observations, poses, config) -> None:
 
 def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
              observations: Sequence[CameraObservation], poses: Sequence[Pose],
-             config: FitConfig, *, with_skin: bool) -> tuple[list[Kinematics], list]:
-    """Kinematics per person and a CameraRecord (or None) per camera at ``poses``."""
-    kins = [forward_kinematics(skeleton, b.dims, p) for b, p in zip(bodies, poses)]
+             config: FitConfig, *, with_skin: bool, with_axes: bool = False):
+    """Kinematics per person and a CameraRecord (or None) per camera at ``poses``.
+
+    Returns ``(kins, records)``, or ``(kins, axes, records)`` with ``with_axes``: ``axes``
+    the ``(axes, pivots)`` of :func:`~tracker_core.body.kinematics.joint_axes_world` per
+    person, from the same evaluation of the tree.
+    """
+    if with_axes:
+        solved = [forward_kinematics_with_axes(skeleton, b.dims, p) for b, p in zip(bodies, poses)]
+        kins = [k for k, _, _ in solved]
+        axes = [(a, q) for _, a, q in solved]
+    else:
+        kins = [forward_kinematics(skeleton, b.dims, p) for b, p in zip(bodies, poses)]
     posed = [b.topology.pose(k) for b, k in zip(bodies, kins)]
     records: list[CameraRecord | None] = []
     for c, obs in enumerate(observations):
@@ -292,6 +307,8 @@ def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
         a = forces.abs_T
         records.append(CameraRecord(contour, forces, skin,
                                     float(a.mean()) if a.size else 0.0, int(a.size)))
+    if with_axes:
+        return kins, axes, records
     return kins, records
 
 
@@ -303,34 +320,111 @@ def _summary(records: Sequence[CameraRecord | None]) -> tuple[float, np.ndarray,
     return mean, res, cnt
 
 
-def _person_points(records, observations, person: int, config: FitConfig):
-    """The kept contour points of one person over all cameras, for either update."""
-    x, link, f3, d3, res, g3 = [], [], [], [], [], []
-    for rec, obs in zip(records, observations):
+def _person_points(records, person: int) -> ForcePoints:
+    """The kept contour points of one person over all cameras, for the paper's update."""
+    x, link, f3, d3 = [], [], [], []
+    for rec in records:
         if rec is None:
             continue
         sel = rec.forces.kept & (rec.contour.person == person)
         if not sel.any():
             continue
-        pts = rec.contour.points_in_world[sel]
-        x.append(pts)
+        x.append(rec.contour.points_in_world[sel])
         link.append(rec.contour.link[sel])
         f3.append(rec.forces.forces_3d[sel])
         d3.append(rec.forces.direction_3d[sel])
-        if config.update != "paper":
-            res.append(rec.forces.T[sel])
-            jac = pinhole_jacobian(obs.camera, pts)
-            g3.append(np.einsum("nc,ncx->nx", rec.forces.gradient[sel], jac))
     if not x:
-        z3, zi = np.zeros((0, 3)), np.zeros(0, np.intp)
-        return ForcePoints.empty(), ResidualRows(z3, zi, np.zeros(0), z3, np.zeros(0))
+        return ForcePoints.empty()
     x, link, f3, d3 = (np.concatenate(v) for v in (x, link, f3, d3))
-    ones = np.ones(len(x))
-    force_points = ForcePoints(x, link, f3, d3, ones)
-    rows = None
-    if config.update != "paper":
-        rows = ResidualRows(x, link, np.concatenate(res), np.concatenate(g3), ones)
-    return force_points, rows
+    return ForcePoints(x, link, f3, d3, np.ones(len(x)))
+
+
+def _contour_rows(records, observations, person: int, n_persons: int):
+    """The kept contour points of one person over all cameras, one quantity per row.
+
+    Returns ``points_t`` (3, M) world, ``link`` (M,), ``T`` (M,) px, ``gradient_t`` (3, M)
+    (``grad T . dp/dX``, px per metre, the pinhole Jacobian of each point's camera) and
+    ``forces_t`` (3, M) (``f'_i``), camera by camera.
+    """
+    parts = []
+    for rec, obs in zip(records, observations):
+        if rec is None:
+            continue
+        c, f = rec.contour, rec.forces
+        cd, fd = c._derived, f._derived
+        if cd is None:  # built by hand: from the public arrays
+            cd = {"points_t": np.ascontiguousarray(c.points_in_world.T),
+                  "pixels_t": np.ascontiguousarray(c.pixels.T)}
+        if fd is None:
+            fd = {"gradient_t": np.ascontiguousarray(f.gradient.T),
+                  "forces_3d_t": np.ascontiguousarray(f.forces_3d.T)}
+        sel = f.kept if n_persons == 1 else f.kept & (c.person == person)
+        x_t, px_t, depth, link, T = cd["points_t"], cd["pixels_t"], c.depth, c.link, f.T
+        grad_t, f3_t = fd["gradient_t"], fd["forces_3d_t"]
+        if not sel.all():
+            if not sel.any():
+                continue
+            x_t, px_t, depth, link, T = x_t[:, sel], px_t[:, sel], depth[sel], link[sel], T[sel]
+            grad_t, f3_t = grad_t[:, sel], f3_t[:, sel]
+        cam = obs.camera
+        if cam._pinhole:
+            g_t = pinhole_gradient_from_pixels_t(cam, px_t, depth, grad_t)
+        else:
+            g_t = pinhole_gradient_t(cam, cam.camera_points_t(x_t), grad_t)
+        parts.append((x_t, link, T, g_t, f3_t))
+    if not parts:
+        z3 = np.zeros((3, 0))
+        return z3, np.zeros(0, np.intp), np.zeros(0), z3, z3
+    if len(parts) == 1:
+        return parts[0]
+    x_t, link, T, g_t, f3_t = zip(*parts)
+    return (np.concatenate(x_t, axis=1), np.concatenate(link), np.concatenate(T),
+            np.concatenate(g_t, axis=1), np.concatenate(f3_t, axis=1))
+
+
+def _least_squares_step(skeleton: Skeleton, body: BodyModel, pose: Pose, kin: Kinematics,
+                        axes_pivots, records, observations, person: int, n_persons: int,
+                        pulls, config: FitConfig) -> Increment:
+    """:func:`~tracker_core.fitting.least_squares.least_squares_increment` of the person's
+    contour rows and skin pulls, with the paper's moments of the same forces for the record
+    (what ``diagnostics`` carried), from one pass over the points."""
+    x_t, link, T, g_t, f3_t = _contour_rows(records, observations, person, n_persons)
+    n_links = skeleton.n_links
+    extra = np.empty((6, link.shape[0]))
+    extra[:3] = f3_t
+    cross_t(x_t, f3_t, out=extra[3:])
+    w = huber_weights(T, config.huber_px)
+    second, first, sums = link_moments_t(link, x_t, g_t, w, T, n_links, extra_t=extra)
+    # The paper's F and moments of the same forces (Eq. 5, 6, 8), for the record:
+    # M_j = sum_{i below j} X_i x f'_i - P_j x sum_{i below j} f'_i.
+    below = _below_float(skeleton)
+    force_l, moment_l = sums[:3].T, sums[3:].T                                   # (L, 3)
+    force_sum = force_l.sum(axis=0)
+    root = np.asarray(pose.root_position, dtype=np.float64)
+    moments = below @ moment_l - cross_t(kin.joint_positions.T, (below @ force_l).T).T
+    root_moment = moment_l.sum(axis=0) - cross_t(root[:, None], force_sum[:, None])[:, 0]
+    base = Increment(np.zeros(N_ROOT + skeleton.n_dofs), moments, root_moment, force_sum,
+                     np.zeros(N_ROOT + skeleton.n_dofs, np.intp))
+    skin = as_residual_rows(pulls) if pulls else None
+    if link.shape[0] == 0 and skin is None:
+        return base
+    basis = MotionBasis.at(skeleton, body.dims, pose, axes_pivots=axes_pivots)
+    H, g = basis.from_link_moments(second, first)
+    support = basis.support_of_counts(np.bincount(link, minlength=n_links))
+    return solve_increment(skeleton, basis, H, g, support, skin, config, base)
+
+
+def _below_float(skeleton: Skeleton) -> np.ndarray:
+    """(J, L) float64 ``skeleton.below`` (cached per skeleton)."""
+    cache = _BELOW.get(skeleton)
+    if cache is None:
+        cache = skeleton.below.astype(np.float64)
+        cache.setflags(write=False)
+        _BELOW[skeleton] = cache
+    return cache
+
+
+_BELOW: dict = {}
 
 
 def fit_iteration(skeleton: Skeleton, bodies: Sequence[BodyModel],
@@ -353,26 +447,25 @@ def fit_iteration(skeleton: Skeleton, bodies: Sequence[BodyModel],
     """
     bodies, observations, poses = tuple(bodies), tuple(observations), tuple(poses)
     _check(skeleton, bodies, observations, poses, config)
-    kins, records = _observe(skeleton, bodies, observations, poses, config, with_skin=True)
+    return _iteration(skeleton, bodies, observations, poses, config)
+
+
+def _iteration(skeleton: Skeleton, bodies: tuple, observations: tuple, poses: tuple,
+               config: FitConfig) -> IterationRecord:
+    """:func:`fit_iteration` of checked inputs."""
+    kins, axes, records = _observe(skeleton, bodies, observations, poses, config,
+                                   with_skin=True, with_axes=True)
     residual, per_cam, counts = _summary(records)
     steps, new_poses = [], []
     for p, (body, pose, kin) in enumerate(zip(bodies, poses, kins)):
-        contour, rows = _person_points(records, observations, p, config)
         pulls = [s for r in records if r is not None for s in r.skin if s.person == p]
         if config.update == "paper":
+            contour = _person_points(records, p)
             inc = paper_increment(skeleton, body.dims, pose, contour,
                                   as_force_points(pulls) if pulls else None, config)
         else:
-            # the paper's F and moments of the same forces, for the record
-            x, f3 = contour.points_in_world, contour.forces_3d
-            zero = Increment.zero(skeleton)
-            diag = Increment(zero.dq, joint_moments(skeleton, kin.joint_positions, x,
-                                                    contour.link, f3, contour.weight),
-                             np.cross(x - pose.root_position, f3).sum(axis=0), f3.sum(axis=0),
-                             zero.support)
-            inc = least_squares_increment(skeleton, body.dims, pose, rows,
-                                          as_residual_rows(pulls) if pulls else None, config,
-                                          diagnostics=diag)
+            inc = _least_squares_step(skeleton, body, pose, kin, axes[p], records, observations,
+                                      p, len(bodies), pulls, config)
         steps.append(PersonStep(inc))
         new_poses.append(apply_increment(skeleton, pose, inc.dq))
     return IterationRecord(poses=poses, next_poses=tuple(new_poses), residual_px=residual,
@@ -416,14 +509,15 @@ def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
     -------
     FitResult
     """
-    poses = tuple(initial_poses)
+    bodies, observations, poses = tuple(bodies), tuple(observations), tuple(initial_poses)
+    _check(skeleton, bodies, observations, poses, config)
     history: list[float] = []
     records: list[IterationRecord] = []
     best = None
     stalled = 0
     converged = False
     for _ in range(config.max_iterations):
-        rec = fit_iteration(skeleton, bodies, observations, poses, config)
+        rec = _iteration(skeleton, bodies, observations, poses, config)
         history.append(rec.residual_px)
         if best is None or rec.residual_px < best[0] - config.tolerance_px:
             stalled = 0

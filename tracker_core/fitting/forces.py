@@ -44,7 +44,7 @@ shared boundary: there the image cannot tell whose contour it is.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -89,6 +89,9 @@ class ContourForces:
     forces_3d: np.ndarray
     direction_3d: np.ndarray
     resultant_2d: np.ndarray
+    # Set by contour_forces: the same vectors one quantity per row ("gradient_t" (2, N),
+    # "forces_3d_t" and "direction_3d_t" (3, N)), for the fit's own use.
+    _derived: dict | None = field(default=None, init=False, repr=False)
 
     def __len__(self) -> int:
         return int(self.kept.shape[0])
@@ -119,29 +122,67 @@ def _dilated(masks: np.ndarray, radius_px: float) -> np.ndarray:
     return np.stack([cv2.dilate(m.view(np.uint8), kernel).view(bool) for m in masks])
 
 
-def _lookup_dilated(masks: np.ndarray, pixels: np.ndarray, radius_px: float) -> np.ndarray:
+def _lookup_dilated(masks: np.ndarray, pixels: np.ndarray, radius_px: float,
+                    boxes: np.ndarray | None = None, person: np.ndarray | None = None) -> np.ndarray:
     """``_lookup(_dilated(masks, radius_px), pixels)`` without dilating whole images.
 
-    Each mask is dilated inside its bounding box grown by the radius only: outside it the
-    dilated mask is 0, and inside it the crop's dilation is the whole image's (the pixels
-    around the crop are 0). (P, N) bool, False off the image.
+    Each mask is dilated inside a box around its pixels grown by the radius only: outside it
+    the dilated mask is 0, and inside it the crop's dilation is the whole image's (the
+    pixels around the crop are 0). The box is ``boxes[p]`` (``x0, y0, x1, y1``, exclusive,
+    any box holding every set pixel of mask ``p``) or, without ``boxes``, the mask's
+    bounding rectangle. With ``person`` (N,) only the rows where ``person != p`` are looked
+    up (the others stay False): what the multi-person rules need. (P, N) bool, False off
+    the image.
     """
     r = int(np.ceil(radius_px))
     if r <= 0:
-        return _lookup(masks, pixels)
+        out = _lookup(masks, pixels)
+        if person is not None:
+            out &= np.arange(masks.shape[0])[:, None] != person[None, :]
+        return out
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     _, h, w = masks.shape
     q = np.rint(pixels)
     u, v = q[:, 0], q[:, 1]
     out = np.zeros((masks.shape[0], len(pixels)), dtype=bool)
-    for m, o in zip(masks, out):
-        x, y, bw, bh = cv2.boundingRect(m.view(np.uint8))
-        if bw == 0 or bh == 0:
+    for k, (m, o) in enumerate(zip(masks, out)):
+        if boxes is None:
+            x, y, bw, bh = cv2.boundingRect(m.view(np.uint8))
+        else:
+            x, y = int(boxes[k, 0]), int(boxes[k, 1])
+            bw, bh = int(boxes[k, 2]) - x, int(boxes[k, 3]) - y
+        if bw <= 0 or bh <= 0:
             continue
         y0, y1, x0, x1 = max(0, y - r), min(h, y + bh + r), max(0, x - r), min(w, x + bw + r)
+        inside = (u >= x0) & (u < x1) & (v >= y0) & (v < y1)
+        if person is not None:
+            inside &= person != k
+        sel = np.flatnonzero(inside)
+        if not sel.size:
+            continue
+        us, vs = u[sel].astype(np.intp), v[sel].astype(np.intp)
+        # Only the looked-up pixels matter: dilate the crop around them (grown by the
+        # radius, so every window they read is inside it).
+        x0, x1 = max(x0, int(us.min()) - r), min(x1, int(us.max()) + r + 1)
+        y0, y1 = max(y0, int(vs.min()) - r), min(y1, int(vs.max()) + r + 1)
         near = cv2.dilate(np.ascontiguousarray(m[y0:y1, x0:x1]).view(np.uint8), kernel)
-        sel = np.flatnonzero((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
-        o[sel] = near[v[sel].astype(np.intp) - y0, u[sel].astype(np.intp) - x0].view(bool)
+        o[sel] = near[vs - y0, us - x0].view(bool)
+    return out
+
+
+def _in_other(masks: np.ndarray, person: np.ndarray, pixels_t: np.ndarray) -> np.ndarray:
+    """(N,) bool: whether each point's nearest pixel is set in another person's mask."""
+    n_persons, h, w = masks.shape
+    q = np.rint(pixels_t)
+    u, v = q[0], q[1]
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    flat = np.where(inside, v * w + u, 0.0).astype(np.intp)
+    out = np.zeros(u.shape[0], dtype=bool)
+    for k in range(n_persons):
+        hit = masks[k].reshape(-1)[flat]
+        hit &= person != k
+        out |= hit
+    out &= inside
     return out
 
 
@@ -170,37 +211,56 @@ def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, 
                          f"({camera.height}, {camera.width}) like camera {camera.name!r}")
     n = len(contour)
     p = contour.pixels
+    derived = contour._derived
+    p_t = derived["pixels_t"] if derived is not None else np.ascontiguousarray(p.T)
     s = field.sample(p)
-    gnorm = np.hypot(s.grad[:, 0], s.grad[:, 1])
-    kept = s.in_image & (gnorm >= MIN_GRADIENT) & np.isfinite(s.T)
-    unit = s.grad / np.where(kept, gnorm, 1.0)[:, None]
-    T = np.where(kept, s.T, 0.0)
-    magnitude = np.clip(T, -max_distance_px, max_distance_px)
-    f2 = -magnitude[:, None] * unit
+    T_raw, grad, in_image = s.T, s.grad.T, s.in_image                           # grad (2, N)
+    gnorm = np.hypot(grad[0], grad[1])
+    kept = in_image & (gnorm >= MIN_GRADIENT) & np.isfinite(T_raw)
+    unit = grad / np.where(kept, gnorm, 1.0)
+    T = np.where(kept, T_raw, 0.0)
 
     n_persons = contour.n_persons
     if n_persons > 1 and n:
-        others = np.arange(n_persons)[:, None] != contour.person[None, :]        # (P, N)
-        in_other = (_lookup(contour.person_masks, p) & others).any(axis=0)
+        person = contour.person
+        in_other = _in_other(contour.person_masks, person, p_t)
         # The image-contour point each is pulled to is p - T unit (before the clip).
-        target = p - T[:, None] * unit
-        near = _lookup_dilated(contour.person_masks, target, person_margin_px)
-        onto_other = (near & others).any(axis=0) & (T != 0)
+        target = (p_t - T * unit).T
+        boxes = derived["boxes"] if derived is not None else None
+        near = _lookup_dilated(contour.person_masks, target, person_margin_px, boxes, person)
+        onto_other = near.any(axis=0) & (T != 0)
         far = np.abs(T) > max_distance_px
         kept &= ~(in_other | onto_other | far)
-    unit = np.where(kept[:, None], unit, 0.0)
-    f2 = np.where(kept[:, None], f2, 0.0)
-    T = np.where(kept, T, 0.0)
+        T = np.where(kept, T, 0.0)
+    magnitude = np.maximum(T, -max_distance_px)
+    np.minimum(magnitude, max_distance_px, out=magnitude)
+    np.subtract(0.0, magnitude, out=magnitude)          # -|T| clipped, +0 where dropped
+    unit = np.where(kept, unit, 0.0)
+    f2 = magnitude * unit                                                        # (2, N)
 
     z = contour.depth
-    world = camera.pixels_at_depth(np.concatenate([p, p + f2, p + unit]), np.concatenate([z, z, z]))
-    base = world[:n]
-    f3 = np.where(kept[:, None], world[n:2 * n] - base, 0.0)
-    d3 = world[2 * n:] - base
-    d3norm = np.linalg.norm(d3, axis=1)
+    if camera._pinhole:
+        # Without distortion the back-projection is linear in the pixel at a given depth:
+        # X(p + s, z) - X(p, z) = z R^T K^-1 [s; 0] (the depth drops out of the direction).
+        f3 = camera.steps_at_depth_t(f2, z)
+        d3 = camera._A[:, :2] @ unit
+    else:
+        px = np.empty((2, 3 * n))
+        px[:, :n] = p_t
+        np.add(p_t, f2, out=px[:, n:2 * n])
+        np.add(p_t, unit, out=px[:, 2 * n:])
+        world = camera.pixels_at_depth_t(px, np.concatenate([z, z, z]))
+        base = world[:, :n]
+        f3 = np.where(kept, world[:, n:2 * n] - base, 0.0)
+        d3 = world[:, 2 * n:] - base
+    d3norm = np.sqrt(d3[0] * d3[0] + d3[1] * d3[1] + d3[2] * d3[2])
     ok = kept & (d3norm > 0)
-    d3 = np.where(ok[:, None], d3 / np.where(ok, d3norm, 1.0)[:, None], 0.0)
-    resultant = np.zeros((n_persons, 2))
-    np.add.at(resultant, contour.person, f2)
-    return ContourForces(kept=kept, T=T, gradient=unit, forces_2d=f2, forces_3d=f3,
-                         direction_3d=d3, resultant_2d=resultant)
+    d3 = np.where(ok, d3 / np.where(ok, d3norm, 1.0), 0.0)
+    resultant = np.stack([np.bincount(contour.person, weights=f2[0], minlength=n_persons),
+                          np.bincount(contour.person, weights=f2[1], minlength=n_persons)], axis=1)
+    out = ContourForces(kept=kept, T=T, gradient=np.ascontiguousarray(unit.T),
+                        forces_2d=np.ascontiguousarray(f2.T), forces_3d=np.ascontiguousarray(f3.T),
+                        direction_3d=np.ascontiguousarray(d3.T), resultant_2d=resultant)
+    object.__setattr__(out, "_derived", {"gradient_t": unit, "forces_3d_t": f3,
+                                         "direction_3d_t": d3})
+    return out

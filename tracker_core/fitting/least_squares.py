@@ -25,6 +25,7 @@ time linear in the number of points.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -37,8 +38,9 @@ from tracker_core.fitting.motion import MotionBasis
 from tracker_core.fitting.paper_update import Increment, apply_increment, cap_increment
 from tracker_core.geometry.camera import Camera
 
-__all__ = ["ResidualRows", "pinhole_jacobian", "huber_weights", "least_squares_increment",
-           "least_squares_step"]
+__all__ = ["ResidualRows", "pinhole_jacobian", "pinhole_gradient_t", "pinhole_gradient_from_pixels_t",
+           "huber_weights",
+           "least_squares_increment", "solve_increment", "least_squares_step"]
 
 
 def pinhole_jacobian(camera: Camera, points_in_world: np.ndarray) -> np.ndarray:
@@ -55,19 +57,85 @@ def pinhole_jacobian(camera: Camera, points_in_world: np.ndarray) -> np.ndarray:
         Rows ``du/dX`` and ``dv/dX``; zero for points at depth <= 1e-9 m.
     """
     x = np.asarray(points_in_world, dtype=np.float64).reshape(-1, 3)
-    pc = x @ camera.rotation.T + camera.translation
-    z = pc[:, 2]
+    n = x.shape[0]
+    d = np.zeros((2, 3, n))
+    _pinhole_rows(camera, camera.camera_points_t(x.T), d)
+    # (2, 3, N) camera-frame rows -> (N, 2, 3) world: J_world = J_camera R
+    return np.ascontiguousarray((d.reshape(6, n).T @ _block_rotation(camera)).reshape(n, 2, 3))
+
+
+def _block_rotation(camera: Camera) -> np.ndarray:
+    """(6, 6) ``diag(R, R)``: turns both pixel rows of the Jacobian at once."""
+    out = np.zeros((6, 6))
+    out[:3, :3] = out[3:, 3:] = camera._R
+    return out
+
+
+def _pinhole_rows(camera: Camera, pc: np.ndarray, d: np.ndarray) -> None:
+    """Fill ``d`` (2, 3, N) with du/dX_c and dv/dX_c at camera-frame points ``pc`` (3, N)."""
+    z = pc[2]
     ok = z > 1e-9
     inv = np.where(ok, 1.0 / np.where(ok, z, 1.0), 0.0)
     K = camera.K
     fx, s, fy = K[0, 0], K[0, 1], K[1, 1]
-    d = np.zeros((x.shape[0], 2, 3))
-    d[:, 0, 0] = fx * inv
-    d[:, 0, 1] = s * inv
-    d[:, 0, 2] = -(fx * pc[:, 0] + s * pc[:, 1]) * inv * inv
-    d[:, 1, 1] = fy * inv
-    d[:, 1, 2] = -fy * pc[:, 1] * inv * inv
-    return d @ camera.rotation
+    inv2 = inv * inv
+    np.multiply(inv, fx, out=d[0, 0])
+    np.multiply(inv, s, out=d[0, 1])
+    np.multiply(-(fx * pc[0] + s * pc[1]), inv2, out=d[0, 2])
+    np.multiply(inv, fy, out=d[1, 1])
+    np.multiply(-fy * pc[1], inv2, out=d[1, 2])
+
+
+def pinhole_gradient_from_pixels_t(camera: Camera, pixels_t: np.ndarray, depth: np.ndarray,
+                                   pixel_gradient_t: np.ndarray) -> np.ndarray:
+    """:func:`pinhole_gradient_t` of points given by their pixels and depths (no distortion).
+
+    With ``u - cx = (fx x + s y) / z`` and ``v - cy = fy y / z`` the pinhole Jacobian needs
+    only the pixel and the depth of each point. ``pixels_t`` (2, N) px, ``depth`` (N,)
+    metres, ``pixel_gradient_t`` (2, N); returns (3, N), px per metre, world.
+    """
+    z = depth
+    ok = z > 1e-9
+    inv = np.where(ok, 1.0 / np.where(ok, z, 1.0), 0.0)
+    K = camera.K
+    fx, s, cx, fy, cy = K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2]
+    gu, gv = pixel_gradient_t[0], pixel_gradient_t[1]
+    gc = np.empty((3, z.shape[0]))
+    np.multiply(gu, fx, out=gc[0])
+    np.multiply(gv, fy, out=gc[1])
+    if s != 0.0:
+        gc[1] += gu * s
+    np.multiply(gu, pixels_t[0] - cx, out=gc[2])
+    gc[2] += gv * (pixels_t[1] - cy)
+    np.negative(gc[2], out=gc[2])
+    gc *= inv
+    return camera._R.T @ gc
+
+
+def pinhole_gradient_t(camera: Camera, points_in_camera_t: np.ndarray,
+                       pixel_gradient_t: np.ndarray) -> np.ndarray:
+    """``g . d(pixel)/d(X_world)`` of points stored one per column, (3, N), px per metre.
+
+    Parameters
+    ----------
+    camera : Camera
+    points_in_camera_t : ndarray of shape (3, N), metres, camera frame
+        (``camera.camera_points_t`` of the world points).
+    pixel_gradient_t : ndarray of shape (2, N)
+        ``g`` per point (e.g. ``grad T``), per px.
+
+    Returns
+    -------
+    ndarray of shape (3, N), world: the rows of :func:`pinhole_jacobian` weighted by ``g``
+    (zero for points at depth <= 1e-9 m).
+    """
+    n = points_in_camera_t.shape[1]
+    d = np.zeros((2, 3, n))
+    _pinhole_rows(camera, points_in_camera_t, d)
+    gu, gv = pixel_gradient_t[0], pixel_gradient_t[1]
+    gc = d[0] * gu
+    gc[1:] += d[1, 1:] * gv
+    return camera._R.T @ gc
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,7 +194,8 @@ def huber_weights(residual: np.ndarray, threshold: float) -> np.ndarray:
 def least_squares_increment(skeleton: Skeleton, dims: BodyDimensions, pose: Pose,
                             contour: ResidualRows, skin: ResidualRows | None,
                             config: FitConfig, *,
-                            diagnostics: Increment | None = None) -> Increment:
+                            diagnostics: Increment | None = None,
+                            basis: MotionBasis | None = None) -> Increment:
     """One Gauss-Newton or Levenberg-Marquardt step for one person (module docstring).
 
     Parameters
@@ -141,6 +210,8 @@ def least_squares_increment(skeleton: Skeleton, dims: BodyDimensions, pose: Pose
     diagnostics : Increment, keyword-only, optional
         Moments, root moment and force sum to carry into the result (e.g. the paper's
         formulas on the same forces, for display); zero when absent.
+    basis : MotionBasis, keyword-only, optional
+        ``MotionBasis.at(skeleton, dims, pose)`` when the caller has it already.
 
     Returns
     -------
@@ -152,13 +223,33 @@ def least_squares_increment(skeleton: Skeleton, dims: BodyDimensions, pose: Pose
     if len(contour) == 0 and skin is None:
         return Increment(np.zeros(n_params), base.moments, base.root_moment, base.force_sum,
                          np.zeros(n_params, np.intp))
-    basis = MotionBasis.at(skeleton, dims, pose)
+    basis = basis if basis is not None else MotionBasis.at(skeleton, dims, pose)
     x, link, r = contour.points_in_world, contour.link, contour.residual
     w = contour.weight * huber_weights(r, config.huber_px)
-    H = basis.normal_matrix(x, link, contour.gradient_3d, w)
-    g = basis.gradient(x, link, contour.gradient_3d, w * r)
+    H, g = basis.normal_equations(x, link, contour.gradient_3d, w, r)
     support = basis.support(link)
-    pulled = np.zeros(n_params, dtype=bool)
+    return solve_increment(skeleton, basis, H, g, support, skin, config, base)
+
+
+@lru_cache(maxsize=64)
+def _active(config: FitConfig, skeleton: Skeleton) -> np.ndarray:
+    out = config.active_parameters(skeleton)
+    out.setflags(write=False)
+    return out
+
+
+def solve_increment(skeleton: Skeleton, basis: MotionBasis, H: np.ndarray, g: np.ndarray,
+                    support: np.ndarray, skin: ResidualRows | None, config: FitConfig,
+                    base: Increment) -> Increment:
+    """The step of :func:`least_squares_increment` from the contour's normal equations.
+
+    ``H`` (6 + D, 6 + D) and ``g`` (6 + D,) are ``sum_i w_i a_i a_i^T`` and
+    ``sum_i w_i r_i a_i`` over the contour rows (``H`` is modified), ``support`` their
+    :meth:`MotionBasis.support`; the skin rows (or None) are added here. Moments, root
+    moment and force sum are taken from ``base``.
+    """
+    n_params = N_ROOT + skeleton.n_dofs
+    pulled = None
     if skin is not None:
         cols = skin.columns if skin.columns is not None else np.ones((len(skin), n_params), bool)
         a = basis.along(skin.points_in_world, skin.link, skin.gradient_3d) * cols
@@ -166,7 +257,10 @@ def least_squares_increment(skeleton: Skeleton, dims: BodyDimensions, pose: Pose
         H += a.T @ (a * ws[:, None])
         g += a.T @ (ws * skin.residual)
         pulled = (a != 0.0).any(axis=0)
-    active = config.active_parameters(skeleton) & ((support >= config.min_points) | pulled)
+    active = support >= config.min_points
+    if pulled is not None:
+        active |= pulled
+    active &= _active(config, skeleton)
     dq = np.zeros(n_params)
     idx = np.flatnonzero(active)
     if idx.size:

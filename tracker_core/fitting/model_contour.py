@@ -28,14 +28,16 @@ the camera are left out of the masks, and edges with such a vertex out of the co
 
 :class:`MeshTopology` holds what depends on the mesh only (face normals in link frames, the
 opposite vertex of each edge face, the vertices grouped by component); build it once per
-person. Everything per frame is vectorised over faces, edges and samples; the only loop is
-over the ~16 components per person for the mask.
+person. Everything per frame is vectorised over faces, edges and samples (of all persons at
+once: their meshes are searched side by side, as one), one quantity per array row; the only
+loop is over the ~16 components per person for the mask.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Sequence
 
 import cv2
@@ -95,9 +97,27 @@ class MeshTopology:
         ef, edges, opp = self.mesh.edge_faces, self.mesh.edges, self.edge_opposite
         columns = tuple(np.ascontiguousarray(a) for a in
                         (ef[:, 0], ef[:, 1], edges[:, 0], edges[:, 1], opp[:, 0], opp[:, 1]))
-        for a in columns:
+        # The same tables one row per quantity: (4, E) edge ends and opposite vertices,
+        # (2, E) edge faces, so one gather fetches every column of the contour edges.
+        quad = np.stack([columns[2], columns[3], columns[4], columns[5]]).astype(np.intp)
+        faces2 = np.stack([columns[0], columns[1]]).astype(np.intp)
+        # Link-frame normals one per column, and n . x0 of every face in its link frame (a
+        # rigid motion adds n_world . t_link to it, see :meth:`pose`).
+        n_t = np.ascontiguousarray(self.face_normals_in_link.T)
+        f0 = self.mesh.faces[:, 0]
+        offsets = np.einsum("ij,ij->i", self.face_normals_in_link, self.mesh.vertices_in_link[f0])
+        order, bounds = self.vertex_order, self.component_bounds
+        identity = bool(np.array_equal(order, np.arange(order.size)))
+        slices = tuple((int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]))
+        for a in (*columns, quad, faces2, n_t, offsets):
             a.setflags(write=False)
         object.__setattr__(self, "_columns", columns)
+        object.__setattr__(self, "_edge_quad_t", quad)
+        object.__setattr__(self, "_edge_faces_t", faces2)
+        object.__setattr__(self, "_normals_t", n_t)
+        object.__setattr__(self, "_offsets_in_link", offsets)
+        object.__setattr__(self, "_order_is_identity", identity)
+        object.__setattr__(self, "_component_slices", slices)
 
     @classmethod
     def from_mesh(cls, mesh: BodyMesh) -> MeshTopology:
@@ -119,16 +139,31 @@ class MeshTopology:
     def pose(self, kin: Kinematics) -> PosedMesh:
         """The mesh at the pose of ``kin``: world vertices and face normals."""
         mesh = self.mesh
-        vertices = mesh.vertices(kin)
-        n_link = self.face_normals_in_link
+        vertices_h = mesh.vertices_t(kin, homogeneous=True)
         if self.face_link_runs:
-            normals = np.empty_like(n_link)
-            for link, a, b in self.face_link_runs:  # ~14 links, not faces
-                np.matmul(n_link[a:b], kin.world_from_link[link, :3, :3].T, out=normals[a:b])
+            # One (4, 3) product per link: rows R_l (the normal) and t_l^T R_l (the normal
+            # dotted with the link origin), since n_w . x0_w = n_l . x0_l + n_w . t_l.
+            frames = kin.world_from_link
+            rot = frames[:, :3, :3]
+            turn = np.empty((frames.shape[0], 4, 3))
+            turn[:, :3] = rot
+            np.matmul(frames[:, None, :3, 3], rot, out=turn[:, 3:])
+            out = np.empty((4, self.face_normals_in_link.shape[0]))
+            n_t = self._normals_t
+            for link, a, b in self.face_link_runs:  # ~15 links, not faces
+                np.matmul(turn[link], n_t[:, a:b], out=out[:, a:b])
+            normals_t = out[:3]
+            offsets = out[3]
+            offsets += self._offsets_in_link
         else:
             rot = kin.world_from_link[mesh.face_link, :3, :3]
-            normals = np.einsum("fij,fj->fi", rot, n_link)
-        return PosedMesh(self, vertices, normals)
+            normals_t = np.ascontiguousarray(np.einsum("fij,fj->if", rot, self.face_normals_in_link))
+            offsets = None
+        posed = PosedMesh(self, vertices_h[:3].T, normals_t.T)
+        object.__setattr__(posed, "_vertices_h", vertices_h)
+        if offsets is not None:
+            object.__setattr__(posed, "face_offsets", offsets)  # the cached property's value
+        return posed
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,11 +175,25 @@ class PosedMesh:
     topology : MeshTopology
     vertices_in_world : ndarray of shape (V, 3), float64, metres
     face_normals_in_world : ndarray of shape (F, 3), float64, unit
+
+    Both may be transposed views of (3, V) and (3, F) arrays (one point per column), which
+    is the layout the contour search works in.
     """
 
     topology: MeshTopology
     vertices_in_world: np.ndarray
     face_normals_in_world: np.ndarray
+
+    def __post_init__(self) -> None:
+        # One point per column (no copy when the attributes are views of such arrays), and
+        # the vertices with a row of ones (homogeneous; set by MeshTopology.pose).
+        v_t = np.ascontiguousarray(np.asarray(self.vertices_in_world, dtype=np.float64).T)
+        object.__setattr__(self, "_vertices_t", v_t)
+        object.__setattr__(self, "_normals_t", np.ascontiguousarray(
+            np.asarray(self.face_normals_in_world, dtype=np.float64).T))
+        h = np.ones((4, v_t.shape[1]))
+        h[:3] = v_t
+        object.__setattr__(self, "_vertices_h", h)
 
     @cached_property
     def face_offsets(self) -> np.ndarray:
@@ -190,6 +239,10 @@ class ModelContour:
     normal_2d: np.ndarray
     mask: np.ndarray
     person_masks: np.ndarray
+    _derived: dict | None = field(default=None, init=False, repr=False)
+    # Set by project_model_contour: the same points one per column ("pixels_t" (2, N),
+    # "points_t" (3, N)) and "boxes" (P, 4) int: x0, y0, x1, y1 (exclusive) holding each
+    # person's mask.
 
     def __len__(self) -> int:
         return int(self.pixels.shape[0])
@@ -203,62 +256,157 @@ class ModelContour:
         return np.bincount(self.person, minlength=self.n_persons)
 
 
-def _fill_components(mask: np.ndarray, topology: MeshTopology, uv: np.ndarray,
-                     depth: np.ndarray, limit: float) -> None:
-    """Draw one person's projected model into ``mask`` (uint8): the hull of each component."""
-    order, bounds = topology.vertex_order, topology.component_bounds
-    pts = np.round(np.clip(uv[order], -limit, limit) * (1 << _SHIFT)).astype(np.int32)
-    in_front = depth[order] >= NEAR_M
-    starts, stops = bounds[:-1], bounds[1:]
-    filled = stops > starts
-    if filled.any():
-        # all(in_front) per component, in one call (reduceat of an empty run is ill-defined,
-        # hence the filled mask).
-        whole = np.zeros(len(starts), dtype=bool)
-        whole[filled] = np.logical_and.reduceat(in_front, starts[filled])
-        for lo, hi in zip(starts[whole].tolist(), stops[whole].tolist()):  # a handful of capsules
-            cv2.fillConvexPoly(mask, cv2.convexHull(pts[lo:hi]), 1, lineType=cv2.LINE_8,
-                               shift=_SHIFT)
+def _hull_points(topology: MeshTopology, uv_t: np.ndarray, depth: np.ndarray,
+                 limit: float) -> tuple[np.ndarray, list]:
+    """Fixed-point pixels of the vertices in component order, and the drawable components.
 
-
-def _person_contour(camera: Camera, centre: np.ndarray, body: PosedMesh, spacing: float):
-    """Contour samples of one person (before the visibility test), and its projection."""
-    topo = body.topology
-    mesh = topo.mesh
-    ef0, ef1, ev0, ev1, op0, op1 = topo._columns
-    verts = body.vertices_in_world
-    uv, depth = camera.project_with_depth(verts)
-    facing = body.face_offsets - body.face_normals_in_world @ centre
-    front = facing < 0.0
-    f0_front = front[ef0]
-    e_idx = np.flatnonzero(f0_front != front[ef1])
+    Returns ``(pts, slices)``: ``pts`` (V, 2) int32, 1/16 px; ``slices`` the ``(lo, hi)``
+    rows of every component with all its vertices at least ``NEAR_M`` in front.
+    """
+    q = np.maximum(uv_t, -limit)
+    np.minimum(q, limit, out=q)
     near = depth >= NEAR_M
-    e0, e1 = ev0[e_idx], ev1[e_idx]
-    keep = near[e0] & near[e1]
-    e_idx, e0, e1 = e_idx[keep], e0[keep], e1[keep]
-    a2 = uv[e0]
-    d = uv[e1] - a2
-    length = np.hypot(d[:, 0], d[:, 1])
+    if not topology._order_is_identity:
+        q = q[:, topology.vertex_order]
+        near = near[topology.vertex_order]
+    q *= 1 << _SHIFT
+    np.rint(q, out=q)
+    pts = q.T.astype(np.int32, order="C")
+    slices = topology._component_slices
+    if near.all():
+        return pts, [(lo, hi) for lo, hi in slices if hi > lo]
+    return pts, [(lo, hi) for lo, hi in slices if hi > lo and near[lo:hi].all()]
+
+
+def _fill_hulls(mask: np.ndarray, pts: np.ndarray, slices: list) -> None:
+    """Draw the convex hull of every component's points into ``mask`` (uint8)."""
+    for lo, hi in slices:  # a handful of capsules
+        cv2.fillConvexPoly(mask, cv2.convexHull(pts[lo:hi]), 1, lineType=cv2.LINE_8, shift=_SHIFT)
+
+
+def _box(topology: MeshTopology, uv_t: np.ndarray, slices: list, w: int,
+         h: int) -> tuple[int, int, int, int]:
+    """A pixel box ``x0, y0, x1, y1`` (exclusive, inside the image) holding every pixel
+    :func:`_fill_hulls` sets for ``slices`` of the person's projected vertices ``uv_t``."""
+    if not slices:
+        return (0, 0, 0, 0)
+    bounds = topology.component_bounds
+    if len(slices) == bounds.shape[0] - 1 or not slices:
+        u, v = uv_t[0], uv_t[1]
+    else:
+        order = topology.vertex_order
+        rows = np.concatenate([order[lo:hi] for lo, hi in slices])
+        u, v = uv_t[0, rows], uv_t[1, rows]
+    # A filled pixel's centre is within 1 px of the polygon (vertices rounded to 1/16 px).
+    x0 = max(0, math.floor(float(u.min())) - 2)
+    y0 = max(0, math.floor(float(v.min())) - 2)
+    x1 = min(w, math.floor(float(u.max())) + 3)
+    y1 = min(h, math.floor(float(v.max())) + 3)
+    return (x0, y0, max(x0, x1), max(y0, y1))
+
+
+@dataclass(frozen=True, eq=False)
+class _Stack:
+    """The contour search's tables of several persons' meshes side by side (one mesh).
+
+    Vertex and face indices of person ``p`` are offset by ``vertex_start[p]`` and
+    ``face_start[p]``; ``face_person`` tells whose face a face is.
+    """
+
+    ef0: np.ndarray
+    ef1: np.ndarray
+    quad: np.ndarray          # (4, E) edge ends and opposite vertices
+    faces2: np.ndarray        # (2, E) edge faces
+    face_link: np.ndarray     # (F,)
+    face_person: np.ndarray   # (F,)
+    vertex_start: tuple
+
+
+def _single(topo: MeshTopology) -> _Stack:
+    stack = topo.__dict__.get("_stack")
+    if stack is None:
+        fl = np.asarray(topo.mesh.face_link, dtype=np.intp)
+        stack = _Stack(topo._columns[0], topo._columns[1], topo._edge_quad_t, topo._edge_faces_t,
+                       fl, np.zeros(fl.shape[0], dtype=np.intp), (0, int(topo.mesh.n_vertices)))
+        topo.__dict__["_stack"] = stack
+    return stack
+
+
+def _stacked(topologies: tuple) -> _Stack:
+    """:class:`_Stack` of the persons' topologies (cached)."""
+    return _single(topologies[0]) if len(topologies) == 1 else _stacked_many(topologies)
+
+
+@lru_cache(maxsize=8)
+def _stacked_many(topologies: tuple) -> _Stack:
+    v0 = np.cumsum([0] + [t.mesh.n_vertices for t in topologies])
+    f0 = np.cumsum([0] + [t.mesh.n_faces for t in topologies])
+    parts = [_single(t) for t in topologies]
+    ef0 = np.concatenate([s.ef0 + f for s, f in zip(parts, f0)])
+    ef1 = np.concatenate([s.ef1 + f for s, f in zip(parts, f0)])
+    quad = np.concatenate([s.quad + v for s, v in zip(parts, v0)], axis=1)
+    faces2 = np.concatenate([s.faces2 + f for s, f in zip(parts, f0)], axis=1)
+    face_link = np.concatenate([s.face_link for s in parts])
+    face_person = np.repeat(np.arange(len(parts)), np.diff(f0))
+    for a in (ef0, ef1, quad, faces2, face_link, face_person):
+        a.setflags(write=False)
+    return _Stack(ef0, ef1, quad, faces2, face_link, face_person, tuple(int(v) for v in v0))
+
+
+def _person_contour(camera: Camera, centre: np.ndarray, verts_h: np.ndarray,
+                    normals_t: np.ndarray, offsets: np.ndarray, stack: _Stack, spacing: float):
+    """Contour samples of the persons of ``stack`` (before the visibility test).
+
+    ``verts_h`` (4, V) homogeneous world vertices, ``normals_t`` (3, F) world face normals
+    and ``offsets`` (F,) their ``n . x0``, every person's side by side. Everything one
+    quantity per row: returns ``points_h`` (4, S) world (homogeneous: a last row of ones),
+    ``face`` (S,) (index into the stack's faces), ``normal_t`` (2, S), and the projected
+    vertices ``uv_t`` (2, V) px with their depth (V,). The samples come person by person,
+    edge by edge.
+    """
+    uv_t, depth = camera.project_h(verts_h)
+    facing = offsets - centre @ normals_t
+    front = facing < 0.0
+    f0_front = front[stack.ef0]
+    e_idx = np.flatnonzero(f0_front != front[stack.ef1])
+    quad = stack.quad[:, e_idx]                              # (4, m) edge ends, opposites
+    near = depth >= NEAR_M
+    if not near.all():
+        keep = near[quad[0]] & near[quad[1]]
+        e_idx, quad = e_idx[keep], quad[:, keep]
+    uvq = uv_t[:, quad]                                      # (2, 4, m)
+    a2 = uvq[:, 0]
+    d = uvq[:, 1] - a2
+    du, dv = d[0], d[1]
+    length = np.hypot(du, dv)
     # Outward normal: perpendicular to the edge, away from both faces' opposite vertices
     # (at an occluding contour both faces project onto the model's inner side).
-    inner = (uv[op0[e_idx]] - a2) + (uv[op1[e_idx]] - a2)
-    normal = np.empty_like(d)
-    normal[:, 0] = d[:, 1]
-    normal[:, 1] = -d[:, 0]
-    side = np.einsum("ij,ij->i", normal, inner)
+    inner = (uvq[:, 2] - a2) + (uvq[:, 3] - a2)
+    side = dv * inner[0] - du * inner[1]
     ok = (length > 1e-9) & (np.abs(side) > 1e-12)
-    normal = normal * (-np.sign(side) / np.where(ok, length, 1.0))[:, None]
-    e_idx, e0, e1, length, normal = e_idx[ok], e0[ok], e1[ok], length[ok], normal[ok]
-    front_face = np.where(f0_front[e_idx], ef0[e_idx], ef1[e_idx])
+    scale = -np.sign(side) / np.where(ok, length, 1.0)
+    normal = np.empty_like(d)
+    np.multiply(dv, scale, out=normal[0])
+    np.multiply(du, scale, out=normal[1])
+    np.negative(normal[1], out=normal[1])
+    if not ok.all():
+        e_idx, quad, length, normal = e_idx[ok], quad[:, ok], length[ok], normal[:, ok]
+    faces2 = stack.faces2[:, e_idx]
+    front_face = np.where(f0_front[e_idx], faces2[0], faces2[1])
 
-    n_per = np.maximum(1, np.ceil(length / spacing)).astype(np.intp)
-    which = np.repeat(np.arange(len(e_idx)), n_per)
-    k = np.arange(which.size) - np.repeat(np.cumsum(n_per) - n_per, n_per)
-    t = ((k + 0.5) / n_per[which])[:, None]
-    a3, b3 = verts[e0[which]], verts[e1[which]]
-    points = a3 + t * (b3 - a3)
+    n_per = np.ceil(length / spacing)
+    np.maximum(n_per, 1.0, out=n_per)
+    n_per = n_per.astype(np.intp)
+    which = np.repeat(np.arange(n_per.shape[0]), n_per)
+    k = np.arange(which.shape[0]) - np.repeat(np.cumsum(n_per) - n_per, n_per)
+    t = (k + 0.5) / n_per[which]
+    ends = verts_h[:, quad[:2]]                              # (4, 2, m), homogeneous
+    a3 = ends[:, 0]
+    step = ends[:, 1] - a3
+    points = a3[:, which]
+    points += t * step[:, which]
     face = front_face[which]
-    return points, face, mesh.face_link[face], normal[which], uv, depth
+    return points, face, normal[:, which], uv_t, depth
 
 
 def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
@@ -284,42 +432,73 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
         raise InputError("project_model_contour", "sample_spacing_px/visibility_offset_px",
                          f"got {sample_spacing_px!r}, {visibility_offset_px!r}", "> 0 px")
     h, w = camera.height, camera.width
-    masks = np.zeros((len(bodies), h, w), dtype=np.uint8)
-    parts = []
+    n_bodies = len(bodies)
+    masks = np.zeros((n_bodies, h, w), dtype=np.uint8)
+    boxes = np.zeros((n_bodies, 4), dtype=np.intp)
     limit = 8.0 * max(h, w)  # keeps fixed-point pixels inside int32
-    centre = camera.centre_in_world
-    for p, body in enumerate(bodies):
-        points, face, link, normal, uv, depth = _person_contour(camera, centre, body,
-                                                                sample_spacing_px)
-        _fill_components(masks[p], body.topology, uv, depth, limit)
-        parts.append((points, face, link, normal, np.full(len(face), p, dtype=np.intp)))
+    if n_bodies:
+        stack = _stacked(tuple(b.topology for b in bodies))
+        if n_bodies == 1:
+            b = bodies[0]
+            verts_h, normals_t, offsets = b._vertices_h, b._normals_t, b.face_offsets
+        else:
+            verts_h = np.concatenate([b._vertices_h for b in bodies], axis=1)
+            normals_t = np.concatenate([b._normals_t for b in bodies], axis=1)
+            offsets = np.concatenate([b.face_offsets for b in bodies])
+        points, face, normal, uv_all, vdepth = _person_contour(
+            camera, camera._centre, verts_h, normals_t, offsets, stack, sample_spacing_px)
+        # the persons' faces are offset by the faces before them: back to each own mesh
+        person = stack.face_person[face]
+        link = stack.face_link[face]
+        if n_bodies > 1:
+            starts = np.cumsum([0] + [b.topology.mesh.n_faces for b in bodies[:-1]])
+            face = face - np.asarray(starts, dtype=np.intp)[person]
+        vs = stack.vertex_start
+        for p, body in enumerate(bodies):
+            uv_t, vd = uv_all[:, vs[p]:vs[p + 1]], vdepth[vs[p]:vs[p + 1]]
+            pts, slices = _hull_points(body.topology, uv_t, vd, limit)
+            _fill_hulls(masks[p], pts, slices)
+            if n_bodies > 1:
+                boxes[p] = _box(body.topology, uv_t, slices, w, h)
+    else:
+        points, normal = np.ones((4, 0)), np.zeros((2, 0))
+        face = link = person = np.zeros(0, dtype=np.intp)
     person_masks = masks.view(bool)  # filled with 1 on 0: already 0/1
-    if len(bodies) == 1:
+    if n_bodies == 1:
         union = person_masks[0]
-    elif len(bodies):
+    elif n_bodies == 2:
+        union = np.logical_or(person_masks[0], person_masks[1])
+    elif n_bodies:
         union = np.logical_or.reduce(person_masks, axis=0)
     else:
         union = np.zeros((h, w), dtype=bool)
-    if parts:
-        points, face, link, normal, person = (np.concatenate(x) for x in zip(*parts))
-    else:
-        points, normal = np.zeros((0, 3)), np.zeros((0, 2))
-        face = link = person = np.zeros(0, dtype=np.intp)
-    pixels, depth = camera.project_with_depth(points)
-    finite = np.isfinite(pixels).all(axis=1) & (depth > NEAR_M)
-    probe = np.rint(np.where(finite[:, None], pixels, -1.0) + visibility_offset_px * normal)
-    pu, pv = probe[:, 0], probe[:, 1]
+    pixels, depth = camera.project_h(points)
+    finite = np.isfinite(pixels).all(axis=0)
+    finite &= depth > NEAR_M
+    probe = visibility_offset_px * normal
+    probe += pixels if finite.all() else np.where(finite, pixels, -1.0)
+    np.rint(probe, out=probe)
+    pu, pv = probe[0], probe[1]
     inside = (pu >= 0) & (pu < w) & (pv >= 0) & (pv < h)
-    covered = np.zeros(len(pixels), dtype=bool)
-    covered[inside] = union[pv[inside].astype(np.intp), pu[inside].astype(np.intp)]
-    keep = finite & ~covered
+    flat = np.where(inside, pv * w + pu, 0.0).astype(np.intp)
+    keep = union.reshape(-1)[flat]
+    keep &= inside
+    np.logical_not(keep, out=keep)
+    keep &= finite
     for a in (person_masks, union):
         a.setflags(write=False)
-    return ModelContour(
-        pixels=pixels[keep], points_in_world=points[keep], depth=depth[keep],
-        face=face[keep].astype(np.intp), link=link[keep].astype(np.intp),
-        person=person[keep], normal_2d=normal[keep], mask=union, person_masks=person_masks,
+    points = points[:3]
+    if not keep.all():
+        points, pixels, depth = points[:, keep], pixels[:, keep], depth[keep]
+        face, link, person, normal = face[keep], link[keep], person[keep], normal[:, keep]
+    out = ModelContour(
+        pixels=np.ascontiguousarray(pixels.T), points_in_world=np.ascontiguousarray(points.T),
+        depth=depth, face=face.astype(np.intp, copy=False), link=link.astype(np.intp, copy=False),
+        person=person, normal_2d=np.ascontiguousarray(normal.T), mask=union,
+        person_masks=person_masks,
     )
+    object.__setattr__(out, "_derived", {"pixels_t": pixels, "points_t": points, "boxes": boxes})
+    return out
 
 
 def project_model_mask(camera: Camera, bodies: Sequence[PosedMesh]) -> np.ndarray:
@@ -332,6 +511,7 @@ def project_model_mask(camera: Camera, bodies: Sequence[PosedMesh]) -> np.ndarra
     mask = np.zeros((h, w), dtype=np.uint8)
     limit = 8.0 * max(h, w)
     for body in bodies:
-        uv, depth = camera.project_with_depth(body.vertices_in_world)
-        _fill_components(mask, body.topology, uv, depth, limit)
+        uv_t, depth = camera.project_h(body._vertices_h)
+        pts, slices = _hull_points(body.topology, uv_t, depth, limit)
+        _fill_hulls(mask, pts, slices)
     return mask.view(bool)

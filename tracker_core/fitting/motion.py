@@ -28,6 +28,7 @@ a busy machine turned a 2000 x 22 normal matrix into 10 ms).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -77,6 +78,59 @@ def _psi(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
     return np.concatenate([directions, np.cross(points, directions)], axis=1)
 
 
+def cross_t(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``a x b`` of vectors stored one per column: (3, N) x (3, N) -> (3, N)."""
+    if out is None:
+        out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.multiply(a[1], b[2], out=out[0])
+    out[0] -= a[2] * b[1]
+    np.multiply(a[2], b[0], out=out[1])
+    out[1] -= a[0] * b[2]
+    np.multiply(a[0], b[1], out=out[2])
+    out[2] -= a[1] * b[0]
+    return out
+
+
+def link_sums_t(link: np.ndarray, rows: np.ndarray, n_links: int) -> np.ndarray:
+    """Sum the columns of ``rows`` (K, N) per link -> (K, L).
+
+    Each run of equal consecutive links is summed with one ``reduceat``, and the runs are
+    added per link with one small matrix product; the contour points of one camera come
+    link by link, so there are a few runs per link, not one per point.
+    """
+    k, n = rows.shape
+    if n == 0:
+        return np.zeros((k, n_links))
+    link = np.asarray(link)
+    change = np.flatnonzero(link[1:] != link[:-1])
+    starts = np.empty(change.shape[0] + 1, dtype=np.intp)
+    starts[0] = 0
+    np.add(change, 1, out=starts[1:])
+    runs = np.add.reduceat(rows, starts, axis=1)                                # (K, R)
+    run_link = link[starts]
+    if starts.shape[0] <= n_links and (np.diff(run_link) > 0).all():
+        out = np.zeros((k, n_links))
+        out[:, run_link] = runs
+        return out
+    onehot = np.zeros((starts.shape[0], n_links))
+    onehot[np.arange(starts.shape[0]), run_link] = 1.0
+    return runs @ onehot
+
+
+@lru_cache(maxsize=64)
+def _template(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pose-independent parts of :class:`MotionBasis`: (L, 6 + D, 6) with the identity
+    blocks of the root, ``moved`` (L, D) bool and as float (L, D, 1)."""
+    moved = skeleton.below[skeleton.dof_joint].T.copy()                         # (L, D)
+    b = np.zeros((skeleton.n_links, N_ROOT + skeleton.n_dofs, 6))
+    b[:, 0:3, 0:3] = _EYE
+    b[:, 3:6, 3:6] = _EYE
+    mf = moved[:, :, None].astype(np.float64)
+    for a in (b, moved, mf):
+        a.setflags(write=False)
+    return b, moved, mf
+
+
 @dataclass(frozen=True, eq=False)
 class MotionBasis:
     """The per-link matrices ``B`` of one person at one pose (see the module docstring).
@@ -101,20 +155,25 @@ class MotionBasis:
     pivots: np.ndarray
 
     @classmethod
-    def at(cls, skeleton: Skeleton, dims: BodyDimensions, pose: Pose) -> MotionBasis:
-        """The basis of ``skeleton`` with ``dims`` at ``pose``."""
-        axes, pivots = joint_axes_world(skeleton, dims, pose)
-        moved = skeleton.below[skeleton.dof_joint].T.copy()                     # (L, D)
+    def at(cls, skeleton: Skeleton, dims: BodyDimensions, pose: Pose, *,
+           axes_pivots: tuple[np.ndarray, np.ndarray] | None = None) -> MotionBasis:
+        """The basis of ``skeleton`` with ``dims`` at ``pose``.
+
+        ``axes_pivots``, keyword-only: ``joint_axes_world(skeleton, dims, pose)`` when the
+        caller has it already (e.g. from
+        :func:`~tracker_core.body.kinematics.forward_kinematics_with_axes`).
+        """
+        axes, pivots = axes_pivots if axes_pivots is not None else \
+            joint_axes_world(skeleton, dims, pose)
+        template, moved, mf = _template(skeleton)
         n_links, n_params = skeleton.n_links, N_ROOT + skeleton.n_dofs
-        b = np.zeros((n_links, n_params, 6))
-        b[:, 0:3, 0:3] = _EYE
-        b[:, 3:6, 0:3] = -_skew(pose.root_position)
-        b[:, 3:6, 3:6] = _EYE
-        mf = moved[:, :, None].astype(np.float64)
-        b[:, N_ROOT:, 0:3] = -mf * np.cross(axes, pivots)[None]
-        b[:, N_ROOT:, 3:6] = mf * axes[None]
-        return cls(b, moved, n_links, n_params, np.array(pose.root_position, dtype=np.float64),
-                   axes, pivots)
+        b = template.copy()
+        root = np.array(pose.root_position, dtype=np.float64)
+        b[:, 3:6, 0:3] = -_skew(root)
+        sxp = cross_t(axes.T, pivots.T).T                                        # s x P
+        np.multiply(mf, -sxp, out=b[:, N_ROOT:, 0:3])
+        np.multiply(mf, axes, out=b[:, N_ROOT:, 3:6])
+        return cls(b, moved, n_links, n_params, root, axes, pivots)
 
     # ----- per point --------------------------------------------------------------------
     def along(self, points: np.ndarray, link: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -130,27 +189,52 @@ class MotionBasis:
     # ----- sums over points ---------------------------------------------------------------
     def _link_sums(self, link: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Sum ``values`` (N, ...) per link -> (L, ...)."""
-        out = np.zeros((self.n_links,) + values.shape[1:])
-        if len(link):
-            flat = values.reshape(len(link), -1)
-            order = np.argsort(link, kind="stable")
-            sorted_link = link[order]
-            starts = np.flatnonzero(np.r_[True, sorted_link[1:] != sorted_link[:-1]])
-            out.reshape(self.n_links, -1)[sorted_link[starts]] = np.add.reduceat(flat[order], starts)
-        return out
+        values = np.asarray(values)
+        flat = values.reshape(len(link), int(np.prod(values.shape[1:], dtype=np.intp)))
+        sums = link_sums_t(link, np.ascontiguousarray(flat.T), self.n_links)    # (K, L)
+        return np.ascontiguousarray(sums.T).reshape((self.n_links,) + values.shape[1:])
+
+    @property
+    def _flat(self) -> np.ndarray:
+        """(6 + D, 6 L): the per-link matrices side by side, ``[B_0 | B_1 | ...]``."""
+        flat = self.__dict__.get("_flat_cache")
+        if flat is None:
+            flat = np.ascontiguousarray(self.basis.transpose(1, 0, 2)).reshape(self.n_params, -1)
+            self.__dict__["_flat_cache"] = flat
+        return flat
+
+    def from_link_moments(self, second: np.ndarray, first: np.ndarray | None = None):
+        """``sum_l B_l S_l B_l^T`` (6 + D, 6 + D) and, with ``first`` (L, 6),
+        ``sum_l B_l s_l`` (6 + D,): the normal matrix and gradient from per-link moments
+        ``S_l = sum_i w_i psi_i psi_i^T`` (``second``, (L, 6, 6)) and
+        ``s_l = sum_i w_i r_i psi_i``."""
+        bs = np.matmul(self.basis, second)                                        # (L, K, 6)
+        flat_bs = np.ascontiguousarray(bs.transpose(1, 0, 2)).reshape(self.n_params, -1)
+        H = flat_bs @ self._flat.T
+        if first is None:
+            return H
+        return H, self._flat @ first.reshape(-1)
+
+    def normal_equations(self, points: np.ndarray, link: np.ndarray, directions: np.ndarray,
+                         weights: np.ndarray, residuals: np.ndarray):
+        """``(normal_matrix(points, link, directions, weights),
+        gradient(points, link, directions, weights * residuals))`` in one pass."""
+        x_t, d_t = np.ascontiguousarray(points.T), np.ascontiguousarray(directions.T)
+        second, first = link_moments_t(link, x_t, d_t, weights, residuals, self.n_links)
+        return self.from_link_moments(second, first)
 
     def normal_matrix(self, points: np.ndarray, link: np.ndarray, directions: np.ndarray,
                       weights: np.ndarray) -> np.ndarray:
         """``sum_i w_i a_i a_i^T``, (6 + D, 6 + D)."""
-        psi = _psi(points, directions)
-        second = self._link_sums(link, (weights[:, None, None] * psi[:, :, None]) * psi[:, None, :])
-        return np.matmul(self.basis @ second, self.basis.transpose(0, 2, 1)).sum(axis=0)
+        x_t, d_t = np.ascontiguousarray(points.T), np.ascontiguousarray(directions.T)
+        second, _ = link_moments_t(link, x_t, d_t, weights, None, self.n_links)
+        return self.from_link_moments(second)
 
     def normal_diagonal(self, points: np.ndarray, link: np.ndarray, directions: np.ndarray,
                         weights: np.ndarray) -> np.ndarray:
         """``sum_i w_i a_ik^2``, (6 + D,)."""
-        psi = _psi(points, directions)
-        second = self._link_sums(link, (weights[:, None, None] * psi[:, :, None]) * psi[:, None, :])
+        x_t, d_t = np.ascontiguousarray(points.T), np.ascontiguousarray(directions.T)
+        second, _ = link_moments_t(link, x_t, d_t, weights, None, self.n_links)
         return ((self.basis @ second) * self.basis).sum(axis=(0, 2))
 
     def gradient(self, points: np.ndarray, link: np.ndarray, directions: np.ndarray,
@@ -189,8 +273,67 @@ class MotionBasis:
 
     def support(self, link: np.ndarray) -> np.ndarray:
         """Number of points each entry of ``q`` moves, (6 + D,) intp."""
-        counts = np.bincount(link, minlength=self.n_links)
+        return self.support_of_counts(np.bincount(link, minlength=self.n_links))
+
+    def support_of_counts(self, counts: np.ndarray) -> np.ndarray:
+        """:meth:`support` from the number of points on each link, (L,) -> (6 + D,) intp."""
         out = np.empty(self.n_params, dtype=np.intp)
-        out[:N_ROOT] = len(link)
+        out[:N_ROOT] = counts.sum()
         out[N_ROOT:] = counts @ self.moved
         return out
+
+
+# Upper triangle of a 6 x 6 second moment, and its mirror.
+_IU, _JU = np.triu_indices(6)
+_FULL = np.zeros((6, 6), dtype=np.intp)
+_FULL[_IU, _JU] = np.arange(_IU.size)
+_FULL[_JU, _IU] = np.arange(_IU.size)
+
+
+def link_moments_t(link: np.ndarray, points_t: np.ndarray, directions_t: np.ndarray,
+                   weights: np.ndarray, residuals: np.ndarray | None, n_links: int,
+                   extra_t: np.ndarray | None = None):
+    """Per-link moments of ``psi_i = [n_i, X_i x n_i]`` for :class:`MotionBasis`.
+
+    Parameters
+    ----------
+    link : ndarray of shape (N,), intp
+    points_t, directions_t : ndarray of shape (3, N)
+        ``X_i`` and ``n_i`` one per column.
+    weights : ndarray of shape (N,)
+    residuals : ndarray of shape (N,) or None
+    n_links : int
+    extra_t : ndarray of shape (K, N), optional
+        More rows to sum per link, unweighted.
+
+    Returns
+    -------
+    second : ndarray of shape (L, 6, 6)
+        ``sum_i w_i psi_i psi_i^T`` per link.
+    first : ndarray of shape (L, 6) or None
+        ``sum_i w_i r_i psi_i`` per link (None without ``residuals``).
+    extra : ndarray of shape (K, L)
+        Only when ``extra_t`` is given: its per-link sums.
+    """
+    n = link.shape[0]
+    n_first = 0 if residuals is None else 6
+    n_extra = 0 if extra_t is None else extra_t.shape[0]
+    psi = np.empty((6, n))
+    psi[:3] = directions_t
+    cross_t(points_t, directions_t, out=psi[3:])
+    wpsi = psi * weights
+    rows = np.empty((_IU.size + n_first + n_extra, n))
+    k = 0
+    for i in range(6):  # row i of the upper triangle: (w psi_i) psi_j, j >= i
+        np.multiply(wpsi[i], psi[i:], out=rows[k:k + 6 - i])
+        k += 6 - i
+    if residuals is not None:
+        np.multiply(wpsi, residuals, out=rows[_IU.size:_IU.size + 6])
+    if extra_t is not None:
+        rows[_IU.size + n_first:] = extra_t
+    sums = link_sums_t(link, rows, n_links)                                       # (K, L)
+    second = sums[:_IU.size].T[:, _FULL]                                          # (L, 6, 6)
+    first = np.ascontiguousarray(sums[_IU.size:_IU.size + 6].T) if residuals is not None else None
+    if extra_t is not None:
+        return second, first, sums[_IU.size + n_first:]
+    return second, first

@@ -41,6 +41,7 @@ limits.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +52,7 @@ from tracker_core.body.skeleton import Skeleton
 from tracker_core.errors import InputError
 from tracker_core.fitting.config import N_ROOT, FitConfig
 from tracker_core.fitting.motion import MotionBasis, point_jacobian
-from tracker_core.geometry.rotation import matrix_from_rotvec, rotvec_from_matrix
+from tracker_core.geometry.rotation import compose_rotvecs
 
 __all__ = ["ForcePoints", "Increment", "joint_moments", "paper_increment", "paper_step",
            "cap_increment", "apply_increment"]
@@ -174,11 +175,13 @@ def cap_increment(skeleton: Skeleton, dq: np.ndarray, config: FitConfig) -> np.n
     """``dq`` with the per-iteration caps applied (translation and rotation by norm)."""
     out = np.array(dq, dtype=np.float64)
     out[~np.isfinite(out)] = 0.0
-    for sl, cap in ((slice(0, 3), config.max_step_m), (slice(3, 6), config.max_step_rad)):
-        norm = float(np.linalg.norm(out[sl]))
+    for lo, cap in ((0, config.max_step_m), (3, config.max_step_rad)):
+        x, y, z = float(out[lo]), float(out[lo + 1]), float(out[lo + 2])
+        norm = math.sqrt(x * x + y * y + z * z)
         if norm > cap:
-            out[sl] *= cap / norm
-    out[N_ROOT:] = np.clip(out[N_ROOT:], -config.max_step_rad, config.max_step_rad)
+            out[lo:lo + 3] *= cap / norm
+    np.minimum(np.maximum(out[N_ROOT:], -config.max_step_rad), config.max_step_rad,
+               out=out[N_ROOT:])
     return out
 
 
@@ -193,8 +196,7 @@ def apply_increment(skeleton: Skeleton, pose: Pose, dq: np.ndarray) -> Pose:
         # No root rotation (the paper does not estimate it): keep the rotation vector as it
         # is instead of a matrix round trip (exactly the same rotation, and most of the cost).
         return Pose(pose.root_position + dq[:3], np.array(pose.root_rotvec, dtype=np.float64), angles)
-    rot = matrix_from_rotvec(dq[3:6]) @ matrix_from_rotvec(pose.root_rotvec)
-    return Pose(pose.root_position + dq[:3], rotvec_from_matrix(rot), angles)
+    return Pose(pose.root_position + dq[:3], compose_rotvecs(dq[3:6], pose.root_rotvec), angles)
 
 
 def _joint_columns(skeleton: Skeleton, columns: np.ndarray) -> np.ndarray:

@@ -162,8 +162,9 @@ def skin_pulls(skeleton: Skeleton, camera: Camera, camera_index: int,
     if not ends:
         return ()
     owners = [(p, l) for p in range(len(kinematics)) for l in ends]
-    points = np.array([kinematics[p].world_from_link[l, :3, :3] @ centres[p][l]
-                       + kinematics[p].world_from_link[l, :3, 3] for p, l in owners])
+    ends_arr = np.asarray(ends, dtype=np.intp)
+    points = np.concatenate([(kin.world_from_link[ends_arr, :3, :3] @ c[ends_arr][:, :, None])[:, :, 0]
+                             + kin.world_from_link[ends_arr, :3, 3] for kin, c in zip(kinematics, centres)])
     pixels, depth = camera.project_with_depth(points)
     w, h = camera.width, camera.height
     seen = (depth > NEAR_M) & np.isfinite(pixels).all(axis=1) & (pixels[:, 0] >= -0.5) \
@@ -172,27 +173,37 @@ def skin_pulls(skeleton: Skeleton, camera: Camera, camera_index: int,
     dist[~seen] = np.inf
     nearest_blob = np.argmin(dist, axis=1)
     nearest_owner = np.argmin(dist, axis=0)
+    chosen = []
+    for o in range(len(owners)):  # at most four end links per person
+        b = int(nearest_blob[o])
+        if seen[o] and dist[o, b] <= config.skin_radius_px and nearest_owner[b] == o:
+            chosen.append((o, b))
+    if not chosen:
+        return ()
     kept_person = contour.person[forces.kept]
     kept_link = contour.link[forces.kept]
     jac = pinhole_jacobian(camera, points)
     axes = camera.rotation[:2].copy()
+    picks = [(o, b) for o, b in chosen if limb_chain(skeleton, owners[o][1])[0].any()]
+    if not picks:
+        return ()
+    # Every pull's pixel and blob back-projected at the hand's depth, in one call.
+    rows = np.array([o for o, _ in picks])
+    ends_px = np.concatenate([pixels[rows], blobs[[b for _, b in picks]]])
+    world = camera.pixels_at_depth(ends_px, np.concatenate([depth[rows], depth[rows]]))
+    k = len(picks)
     pulls = []
-    for o, (p, l) in enumerate(owners):  # at most four end links per person
-        b = int(nearest_blob[o])
-        if not seen[o] or dist[o, b] > config.skin_radius_px or nearest_owner[b] != o:
-            continue
+    for i, (o, b) in enumerate(picks):
+        p, l = owners[o]
         mine = kept_person == p
         on_outline = bool(np.any(mine & (kept_link == l)))
         columns, chain_links = limb_chain(skeleton, l)
-        if not columns.any():
-            continue
         n_chain = int(np.count_nonzero(mine & chain_links[kept_link]))
         target = blobs[b]
-        world = camera.pixels_at_depth(np.stack([pixels[o], target]), np.full(2, depth[o]))
         pulls.append(SkinPull(
             person=p, link=l, camera=camera_index, point_in_world=points[o],
             pixel=pixels[o], depth=float(depth[o]), target=target.copy(),
-            force_2d=target - pixels[o], force_3d=world[1] - world[0],
+            force_2d=target - pixels[o], force_3d=world[k + i] - world[i],
             weight=config.skin_weight * max(1, n_chain)
             * (config.skin_visible_factor if on_outline else 1.0), on_outline=on_outline,
             columns=columns,

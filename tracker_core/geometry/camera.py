@@ -62,6 +62,12 @@ class Camera:
     _rvec: np.ndarray = field(init=False, repr=False)
     _has_distortion: bool = field(init=False, repr=False)
     _K_inv: np.ndarray = field(init=False, repr=False)
+    _R: np.ndarray = field(init=False, repr=False)
+    _t: np.ndarray = field(init=False, repr=False)
+    _centre: np.ndarray = field(init=False, repr=False)
+    _pinhole: bool = field(init=False, repr=False)
+    _P: np.ndarray = field(init=False, repr=False)
+    _A: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         K = np.array(self.K, dtype=np.float64)
@@ -95,6 +101,23 @@ class Camera:
         K_inv = np.linalg.inv(K)
         K_inv.setflags(write=False)
         object.__setattr__(self, "_K_inv", K_inv)
+        # Per-camera constants of the hot paths (contiguous copies, read-only).
+        R = np.ascontiguousarray(pose[:3, :3])
+        t = np.ascontiguousarray(pose[:3, 3])
+        centre = -R.T @ t
+        for arr in (R, t, centre):
+            arr.setflags(write=False)
+        object.__setattr__(self, "_R", R)
+        object.__setattr__(self, "_t", t)
+        object.__setattr__(self, "_centre", centre)
+        object.__setattr__(self, "_pinhole", not self._has_distortion and not self.fisheye)
+        # Pinhole shortcuts: [u z, v z, z] = P [X; 1] and X = z A [u; v; 1] + centre.
+        P = K @ pose[:3]
+        A = R.T @ K_inv
+        for arr in (P, A):
+            arr.setflags(write=False)
+        object.__setattr__(self, "_P", P)
+        object.__setattr__(self, "_A", A)
 
     # ----- named constructors -------------------------------------------------------------
     @classmethod
@@ -182,7 +205,7 @@ class Camera:
     @property
     def centre_in_world(self) -> np.ndarray:
         """(3,) optical centre in world metres: ``-R^T t``."""
-        return -self.rotation.T @ self.translation
+        return self._centre.copy()
 
     @property
     def fx(self) -> float:
@@ -225,19 +248,110 @@ class Camera:
     def project_with_depth(self, points_in_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Project (N, 3) world points; returns ((N, 2) pixels, (N,) depth z_camera in metres)."""
         p = _as_points(points_in_world, 3, "points_in_world")
-        depth = p @ self.rotation[2] + self.translation[2]
         if p.shape[0] == 0:
-            return np.zeros((0, 2)), depth
-        if not self.has_distortion and not self.fisheye:
-            pc = p @ self.rotation.T + self.translation
-            z = np.where(np.abs(pc[:, 2]) < 1e-12, 1e-12, pc[:, 2])
-            uv = (pc[:, :2] / z[:, None]) @ self.K[:2, :2].T + self.K[:2, 2]
-            return uv, depth
+            return np.zeros((0, 2)), p @ self._R[2] + self._t[2]
+        if self._pinhole:
+            uv_t, _ = self.project_points_t(p.T)
+            return np.ascontiguousarray(uv_t.T), p @ self._R[2] + self._t[2]
+        depth = p @ self.rotation[2] + self.translation[2]
         if self.fisheye:
             uv, _ = cv2.fisheye.projectPoints(p.reshape(-1, 1, 3), self._rvec, self.translation, self.K, self.dist)
         else:
             uv, _ = cv2.projectPoints(p.reshape(-1, 1, 3), self._rvec, self.translation, self.K, self.dist)
         return uv.reshape(-1, 2), depth
+
+    def camera_points_t(self, points_in_world_t: np.ndarray) -> np.ndarray:
+        """(3, N) world points (metres, one point per column) -> (3, N) camera-frame points."""
+        return self._R @ points_in_world_t + self._t[:, None]
+
+    def project_points_t(self, points_in_world_t: np.ndarray,
+                         points_in_camera_t: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`project_with_depth` of points stored one per column.
+
+        Parameters
+        ----------
+        points_in_world_t : ndarray of shape (3, N), float64, metres
+        points_in_camera_t : ndarray of shape (3, N), optional
+            ``camera_points_t(points_in_world_t)`` when the caller has it already.
+
+        Returns
+        -------
+        pixels_t : ndarray of shape (2, N), float64, px
+            Rows u and v (distortion included).
+        depth : ndarray of shape (N,), float64, metres
+            z in the camera frame.
+        """
+        pc = self.camera_points_t(points_in_world_t) if points_in_camera_t is None else points_in_camera_t
+        depth = pc[2]
+        n = depth.shape[0]
+        if not self._pinhole:
+            p = np.ascontiguousarray(np.asarray(points_in_world_t, dtype=np.float64).T)
+            if n == 0:
+                return np.zeros((2, 0)), depth
+            if self.fisheye:
+                uv, _ = cv2.fisheye.projectPoints(p.reshape(-1, 1, 3), self._rvec, self.translation, self.K, self.dist)
+            else:
+                uv, _ = cv2.projectPoints(p.reshape(-1, 1, 3), self._rvec, self.translation, self.K, self.dist)
+            return np.ascontiguousarray(uv.reshape(-1, 2).T), depth
+        z = np.where(np.abs(depth) < 1e-12, 1e-12, depth)
+        K = self.K
+        out = np.empty((2, n))
+        xn = pc[0] / z
+        yn = pc[1] / z
+        u, v = out[0], out[1]
+        np.multiply(xn, K[0, 0], out=u)
+        if K[0, 1] != 0.0:
+            u += yn * K[0, 1]
+        u += K[0, 2]
+        np.multiply(yn, K[1, 1], out=v)
+        if K[1, 0] != 0.0:
+            v += xn * K[1, 0]
+        v += K[1, 2]
+        return out, depth
+
+    def project_h(self, points_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Project homogeneous world points stored one per column.
+
+        Parameters
+        ----------
+        points_h : ndarray of shape (4, N), float64
+            Rows x, y, z (metres, world) and 1.
+
+        Returns
+        -------
+        pixels_t : ndarray of shape (2, N), float64, px (distortion included)
+        depth : ndarray of shape (N,), float64, metres, camera-frame z
+
+        The pixels of :meth:`project_with_depth` up to float rounding: without distortion
+        they are ``[u z, v z, z] = K [R | t] [X; 1]`` divided through, one matrix product.
+        """
+        if not self._pinhole:
+            return self.project_points_t(points_h[:3])
+        h = self._P @ points_h
+        depth = h[2]
+        z = np.where(np.abs(depth) < 1e-12, 1e-12, depth)
+        return np.divide(h[:2], z, out=h[:2]), depth
+
+    def steps_at_depth_t(self, steps_t: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """World displacement of pixel steps at camera-frame depths (pinhole cameras only).
+
+        ``pixels_at_depth(p + s, z) - pixels_at_depth(p, z)``, which for an undistorted
+        camera is ``z A [s; 0]`` with ``A = R^T K^-1``, whatever ``p``.
+
+        Parameters
+        ----------
+        steps_t : ndarray of shape (2, N), px (rows du, dv)
+        depth : ndarray of shape (N,), metres
+
+        Returns
+        -------
+        ndarray of shape (3, N), metres, world
+        """
+        if not self._pinhole:
+            raise ValueError(f"camera {self.name!r}: steps_at_depth_t needs a camera without distortion")
+        out = self._A[:, :2] @ steps_t
+        out *= depth
+        return out
 
     # ----- inverse map -----------------------------------------------------------------------
     def normalised_from_pixels(self, pixels: np.ndarray) -> np.ndarray:
@@ -248,8 +362,7 @@ class Camera:
         if self.fisheye:
             return cv2.fisheye.undistortPoints(uv.reshape(-1, 1, 2), self.K, self.dist).reshape(-1, 2)
         if not self.has_distortion:
-            Kinv = self._K_inv
-            return uv @ Kinv[:2, :2].T + Kinv[:2, 2]
+            return np.ascontiguousarray(self._normalised_t(uv[:, 0], uv[:, 1]).T)
         return cv2.undistortPoints(
             uv.reshape(-1, 1, 2), self.K, self.dist, R=None, P=None, criteria=_UNDISTORT_CRITERIA
         ).reshape(-1, 2)
@@ -270,10 +383,55 @@ class Camera:
 
     def pixels_at_depth(self, pixels: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """World points (N, 3) seen at (N, 2) pixels with camera-frame depth z (N,) metres."""
+        if self._pinhole:
+            uv = _as_points(pixels, 2, "pixels")
+            z = np.broadcast_to(np.asarray(depth, dtype=np.float64), (uv.shape[0],))
+            return np.ascontiguousarray(self.pixels_at_depth_t(uv.T, z).T)
         xy = self.normalised_from_pixels(pixels)
         z = np.broadcast_to(np.asarray(depth, dtype=np.float64), (xy.shape[0],))
         p_cam = np.concatenate([xy * z[:, None], z[:, None]], axis=1)
         return (p_cam - self.translation) @ self.rotation
+
+    def pixels_at_depth_t(self, pixels_t: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """:meth:`pixels_at_depth` of points stored one per column.
+
+        Parameters
+        ----------
+        pixels_t : ndarray of shape (2, N), px (rows u, v)
+        depth : ndarray of shape (N,), metres, camera-frame z
+
+        Returns
+        -------
+        ndarray of shape (3, N), float64, metres, world (one point per column)
+        """
+        z = np.asarray(depth, dtype=np.float64)
+        if self._pinhole:
+            xy = self._normalised_t(pixels_t[0], pixels_t[1])
+        else:
+            xy = np.ascontiguousarray(self.normalised_from_pixels(np.asarray(pixels_t).T).T)
+        p = np.empty((3, z.shape[0]))
+        t = self._t
+        np.multiply(xy[0], z, out=p[0])
+        np.multiply(xy[1], z, out=p[1])
+        p[0] -= t[0]
+        p[1] -= t[1]
+        np.subtract(z, t[2], out=p[2])
+        return self._R.T @ p
+
+    def _normalised_t(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(2, N) ideal normalised coordinates of undistorted pixels ``u``, ``v`` (pinhole)."""
+        Ki = self._K_inv
+        out = np.empty((2, u.shape[0]))
+        x, y = out[0], out[1]
+        np.multiply(u, Ki[0, 0], out=x)
+        if Ki[0, 1] != 0.0:
+            x += v * Ki[0, 1]
+        x += Ki[0, 2]
+        np.multiply(v, Ki[1, 1], out=y)
+        if Ki[1, 0] != 0.0:
+            y += u * Ki[1, 0]
+        y += Ki[1, 2]
+        return out
 
     def undistort_image(self, image: np.ndarray) -> np.ndarray:
         """The image as the ideal pinhole camera with the same K would see it."""

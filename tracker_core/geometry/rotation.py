@@ -8,6 +8,8 @@ called per point, because the tracker evaluates it for every DOF at every iterat
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 _EPS = 1e-12
@@ -70,6 +72,44 @@ def rotvec_from_matrix(matrix: np.ndarray) -> np.ndarray:
     if m.shape[-2:] != (3, 3):
         raise ValueError(f"matrix: shape {m.shape}, expected (3, 3) or (N, 3, 3)")
     return Rotation.from_matrix(m).as_rotvec()
+
+
+def _quaternion(x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w) of a rotation vector (scalar maths)."""
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle <= 1e-3:  # Taylor series of sin(angle / 2) / angle
+        a2 = angle * angle
+        scale = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
+    else:
+        scale = math.sin(0.5 * angle) / angle
+    return scale * x, scale * y, scale * z, math.cos(0.5 * angle)
+
+
+def compose_rotvecs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """The rotation vector of ``R(first) @ R(second)``, (3,) radians, angle in [0, pi].
+
+    Scalar quaternion maths: the same rotation as
+    ``rotvec_from_matrix(matrix_from_rotvec(first) @ matrix_from_rotvec(second))`` (equal up
+    to float rounding) at a small fraction of its cost, for the per-iteration pose update.
+    """
+    x1, y1, z1, w1 = _quaternion(float(first[0]), float(first[1]), float(first[2]))
+    x2, y2, z2, w2 = _quaternion(float(second[0]), float(second[1]), float(second[2]))
+    # Hamilton product q1 q2 (scalar last): R(q1 q2) = R(q1) R(q2)
+    x = w1 * x2 + w2 * x1 + (y1 * z2 - z1 * y2)
+    y = w1 * y2 + w2 * y1 + (z1 * x2 - x1 * z2)
+    z = w1 * z2 + w2 * z1 + (x1 * y2 - y1 * x2)
+    w = w1 * w2 - (x1 * x2 + y1 * y2 + z1 * z2)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0.0:
+        norm = -norm
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    angle = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+    if angle <= 1e-3:  # Taylor series of angle / sin(angle / 2)
+        a2 = angle * angle
+        scale = 2.0 + a2 / 12.0 + 7.0 * a2 * a2 / 2880.0
+    else:
+        scale = angle / math.sin(0.5 * angle)
+    return np.array([scale * x, scale * y, scale * z])
 
 
 def matrix_about_axis(axis: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
