@@ -31,6 +31,23 @@ def _as_points(points: np.ndarray, width: int, name: str) -> np.ndarray:
     return p
 
 
+def _upper_affine_t(M: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(2, N) first two rows of ``M @ [a; b; 1]`` for a (3, 3) ``M`` (an intrinsic matrix or
+    its inverse): ``a M00 + b M01 + M02`` and ``b M11 + a M10 + M12``, in that order of
+    operations, skipping zero off-diagonal terms."""
+    out = np.empty((2, a.shape[0]))
+    x, y = out[0], out[1]
+    np.multiply(a, M[0, 0], out=x)
+    if M[0, 1] != 0.0:
+        x += b * M[0, 1]
+    x += M[0, 2]
+    np.multiply(b, M[1, 1], out=y)
+    if M[1, 0] != 0.0:
+        y += a * M[1, 0]
+    y += M[1, 2]
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Camera:
     """One calibrated camera.
@@ -294,20 +311,7 @@ class Camera:
                 uv, _ = cv2.projectPoints(p.reshape(-1, 1, 3), self._rvec, self.translation, self.K, self.dist)
             return np.ascontiguousarray(uv.reshape(-1, 2).T), depth
         z = np.where(np.abs(depth) < 1e-12, 1e-12, depth)
-        K = self.K
-        out = np.empty((2, n))
-        xn = pc[0] / z
-        yn = pc[1] / z
-        u, v = out[0], out[1]
-        np.multiply(xn, K[0, 0], out=u)
-        if K[0, 1] != 0.0:
-            u += yn * K[0, 1]
-        u += K[0, 2]
-        np.multiply(yn, K[1, 1], out=v)
-        if K[1, 0] != 0.0:
-            v += xn * K[1, 0]
-        v += K[1, 2]
-        return out, depth
+        return _upper_affine_t(self.K, pc[0] / z, pc[1] / z), depth
 
     def project_h(self, points_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Project homogeneous world points stored one per column.
@@ -420,18 +424,7 @@ class Camera:
 
     def _normalised_t(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """(2, N) ideal normalised coordinates of undistorted pixels ``u``, ``v`` (pinhole)."""
-        Ki = self._K_inv
-        out = np.empty((2, u.shape[0]))
-        x, y = out[0], out[1]
-        np.multiply(u, Ki[0, 0], out=x)
-        if Ki[0, 1] != 0.0:
-            x += v * Ki[0, 1]
-        x += Ki[0, 2]
-        np.multiply(v, Ki[1, 1], out=y)
-        if Ki[1, 0] != 0.0:
-            y += u * Ki[1, 0]
-        y += Ki[1, 2]
-        return out
+        return _upper_affine_t(self._K_inv, u, v)
 
     def undistort_image(self, image: np.ndarray) -> np.ndarray:
         """The image as the ideal pinhole camera with the same K would see it."""
