@@ -40,6 +40,10 @@ ones that would drag ``p`` onto a neighbour (the "swap"). It looks at the unclip
 and at a margin around the neighbour rather than inside it, so that thin parts (a hand
 3 px wide) count. Where two people touch in the image, both lose the points along the
 shared boundary: there the image cannot tell whose contour it is.
+
+For one person in a camera without distortion, the field sample, the 2D forces and the 3D
+directions run as compiled loops (:mod:`tracker_core.fitting.kernels`, numba); the
+back-projection stays the matrix product below, and the results are the same bit for bit.
 """
 
 from __future__ import annotations
@@ -53,6 +57,11 @@ from tracker_core.errors import InputError
 from tracker_core.field.distance_field import DistanceField
 from tracker_core.fitting.model_contour import ModelContour
 from tracker_core.geometry.camera import Camera
+
+try:  # compiled loops for one person in a camera without distortion (numpy otherwise)
+    from tracker_core.fitting import kernels as _kernels
+except ImportError:  # pragma: no cover
+    _kernels = None
 
 __all__ = ["ContourForces", "contour_forces", "MIN_GRADIENT"]
 
@@ -186,6 +195,27 @@ def _in_other(masks: np.ndarray, person: np.ndarray, pixels_t: np.ndarray) -> np
     return out
 
 
+def _single_person_compiled(camera: Camera, field: DistanceField, contour: ModelContour,
+                            p_t: np.ndarray, max_distance_px: float) -> ContourForces:
+    """:func:`contour_forces` of one person in a camera without distortion, with the
+    compiled loops of :mod:`tracker_core.fitting.kernels` (the same arrays, bit for bit:
+    the field sample and the 2D forces there, the back-projection here as below)."""
+    grad = field._grad
+    T_img = field.T
+    Tx, Ty = (T_img, T_img) if grad is None else grad
+    kept, T, unit, unit_r, f2, f2_r, res = _kernels.single_person_forces(
+        np.ascontiguousarray(p_t), T_img, Tx, Ty, grad is not None, MIN_GRADIENT,
+        float(max_distance_px))
+    f3 = camera.steps_at_depth_t(f2, contour.depth)
+    d3, d3_r = _kernels.unit_directions(camera._A[:, :2] @ unit, kept)
+    out = ContourForces(kept=kept, T=T, gradient=unit_r, forces_2d=f2_r,
+                        forces_3d=np.ascontiguousarray(f3.T), direction_3d=d3_r,
+                        resultant_2d=res.reshape(1, 2))
+    object.__setattr__(out, "_derived", {"gradient_t": unit, "forces_3d_t": f3,
+                                         "direction_3d_t": d3})
+    return out
+
+
 def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, *,
                    max_distance_px: float = 40.0, person_margin_px: float = 3.0) -> ContourForces:
     """The forces of Eq. 3-4 on every point of ``contour``, in 2D and back-projected.
@@ -213,6 +243,9 @@ def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, 
     p = contour.pixels
     derived = contour._derived
     p_t = derived["pixels_t"] if derived is not None else np.ascontiguousarray(p.T)
+    if (_kernels is not None and camera._pinhole and contour.n_persons == 1 and n
+            and min(field.shape) >= 2 and p_t.dtype == np.float64 and np.isfinite(p_t).all()):
+        return _single_person_compiled(camera, field, contour, p_t, max_distance_px)
     s = field.sample(p)
     T_raw, grad, in_image = s.T, s.grad.T, s.in_image                           # grad (2, N)
     gnorm = np.hypot(grad[0], grad[1])

@@ -31,6 +31,12 @@ opposite vertex of each edge face, the vertices grouped by component); build it 
 person. Everything per frame is vectorised over faces, edges and samples (of all persons at
 once: their meshes are searched side by side, as one), one quantity per array row; the only
 loop is over the ~16 components per person for the mask.
+
+For cameras without distortion the same search runs as compiled loops
+(:mod:`tracker_core.fitting.kernels`, numba): the front-facing test, the contour edges,
+their normals and samples, and the visibility probe with the compaction of the kept
+samples; the projections and the masks stay the numpy/OpenCV calls below. The results are
+the same arrays bit for bit; without numba, or with distortion, the numpy code runs.
 """
 
 from __future__ import annotations
@@ -47,6 +53,11 @@ from tracker_core.body.kinematics import Kinematics
 from tracker_core.body.mesh import BodyMesh
 from tracker_core.errors import InputError
 from tracker_core.geometry.camera import Camera
+
+try:  # compiled loops for cameras without distortion (numpy below when numba is missing)
+    from tracker_core.fitting import kernels as _kernels
+except ImportError:  # pragma: no cover
+    _kernels = None
 
 __all__ = ["MeshTopology", "PosedMesh", "ModelContour", "project_model_contour", "project_model_mask"]
 
@@ -320,14 +331,16 @@ class _Stack:
     face_link: np.ndarray     # (F,)
     face_person: np.ndarray   # (F,)
     vertex_start: tuple
+    face_start: np.ndarray    # (P,) first face of every person
 
 
 def _single(topo: MeshTopology) -> _Stack:
     stack = topo.__dict__.get("_stack")
-    if stack is None:
+    if stack is None or not hasattr(stack, "face_start"):  # (or unpickled from an older one)
         fl = np.asarray(topo.mesh.face_link, dtype=np.intp)
         stack = _Stack(topo._columns[0], topo._columns[1], topo._edge_quad_t, topo._edge_faces_t,
-                       fl, np.zeros(fl.shape[0], dtype=np.intp), (0, int(topo.mesh.n_vertices)))
+                       fl, np.zeros(fl.shape[0], dtype=np.intp), (0, int(topo.mesh.n_vertices)),
+                       np.zeros(1, dtype=np.intp))
         topo.__dict__["_stack"] = stack
     return stack
 
@@ -348,9 +361,11 @@ def _stacked_many(topologies: tuple) -> _Stack:
     faces2 = np.concatenate([s.faces2 + f for s, f in zip(parts, f0)], axis=1)
     face_link = np.concatenate([s.face_link for s in parts])
     face_person = np.repeat(np.arange(len(parts)), np.diff(f0))
-    for a in (ef0, ef1, quad, faces2, face_link, face_person):
+    face_start = np.asarray(f0[:-1], dtype=np.intp)
+    for a in (ef0, ef1, quad, faces2, face_link, face_person, face_start):
         a.setflags(write=False)
-    return _Stack(ef0, ef1, quad, faces2, face_link, face_person, tuple(int(v) for v in v0))
+    return _Stack(ef0, ef1, quad, faces2, face_link, face_person, tuple(int(v) for v in v0),
+                  face_start)
 
 
 def _person_contour(camera: Camera, centre: np.ndarray, verts_h: np.ndarray,
@@ -433,9 +448,6 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
                          f"got {sample_spacing_px!r}, {visibility_offset_px!r}", "> 0 px")
     h, w = camera.height, camera.width
     n_bodies = len(bodies)
-    masks = np.zeros((n_bodies, h, w), dtype=np.uint8)
-    boxes = np.zeros((n_bodies, 4), dtype=np.intp)
-    limit = 8.0 * max(h, w)  # keeps fixed-point pixels inside int32
     if n_bodies:
         stack = _stacked(tuple(b.topology for b in bodies))
         if n_bodies == 1:
@@ -445,6 +457,13 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
             verts_h = np.concatenate([b._vertices_h for b in bodies], axis=1)
             normals_t = np.concatenate([b._normals_t for b in bodies], axis=1)
             offsets = np.concatenate([b.face_offsets for b in bodies])
+        if camera._pinhole and _kernels is not None:
+            return _project_compiled(camera, bodies, stack, verts_h, normals_t, offsets,
+                                     float(sample_spacing_px), float(visibility_offset_px))
+    masks = np.zeros((n_bodies, h, w), dtype=np.uint8)
+    boxes = np.zeros((n_bodies, 4), dtype=np.intp)
+    limit = 8.0 * max(h, w)  # keeps fixed-point pixels inside int32
+    if n_bodies:
         points, face, normal, uv_all, vdepth = _person_contour(
             camera, camera._centre, verts_h, normals_t, offsets, stack, sample_spacing_px)
         # the persons' faces are offset by the faces before them: back to each own mesh
@@ -498,6 +517,54 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
         person_masks=person_masks,
     )
     object.__setattr__(out, "_derived", {"pixels_t": pixels, "points_t": points, "boxes": boxes})
+    return out
+
+
+def _draw_masks(camera: Camera, bodies: Sequence[PosedMesh], stack: _Stack, uv_all: np.ndarray,
+                vdepth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every person's mask (P, H, W) bool, their union (H, W) bool and boxes (P, 4)."""
+    h, w = camera.height, camera.width
+    n_bodies = len(bodies)
+    masks = np.zeros((n_bodies, h, w), dtype=np.uint8)
+    boxes = np.zeros((n_bodies, 4), dtype=np.intp)
+    limit = 8.0 * max(h, w)
+    vs = stack.vertex_start
+    for p, body in enumerate(bodies):
+        uv_t, vd = uv_all[:, vs[p]:vs[p + 1]], vdepth[vs[p]:vs[p + 1]]
+        pts, slices = _hull_points(body.topology, uv_t, vd, limit)
+        _fill_hulls(masks[p], pts, slices)
+        if n_bodies > 1:
+            boxes[p] = _box(body.topology, uv_t, slices, w, h)
+    person_masks = masks.view(bool)
+    if n_bodies == 1:
+        union = person_masks[0]
+    elif n_bodies == 2:
+        union = np.logical_or(person_masks[0], person_masks[1])
+    else:
+        union = np.logical_or.reduce(person_masks, axis=0)
+    return person_masks, union, boxes
+
+
+def _project_compiled(camera: Camera, bodies: Sequence[PosedMesh], stack: _Stack,
+                      verts_h: np.ndarray, normals_t: np.ndarray, offsets: np.ndarray,
+                      spacing: float, offset_px: float) -> ModelContour:
+    """:func:`project_model_contour` of a camera without distortion, with the compiled
+    kernels of :mod:`tracker_core.fitting.kernels` (the same arrays, see there)."""
+    uv_all, vdepth = camera.project_h(verts_h)   # what the masks are drawn from
+    points_h, face, normal = _kernels.contour_samples(
+        verts_h, uv_all, vdepth, camera._centre, normals_t, offsets,
+        stack.ef0, stack.ef1, stack.quad, stack.faces2, spacing, NEAR_M)
+    pixels, sdepth = camera.project_h(points_h)
+    person_masks, union, boxes = _draw_masks(camera, bodies, stack, uv_all, vdepth)
+    pixels_t, pixels_r, points_t, points_r, depth, face, link, person, normal_r = \
+        _kernels.visible_samples(points_h, pixels, sdepth, face, normal, union, offset_px,
+                                 NEAR_M, stack.face_person, stack.face_link, stack.face_start)
+    for a in (person_masks, union):
+        a.setflags(write=False)
+    out = ModelContour(pixels=pixels_r, points_in_world=points_r, depth=depth, face=face,
+                       link=link, person=person, normal_2d=normal_r, mask=union,
+                       person_masks=person_masks)
+    object.__setattr__(out, "_derived", {"pixels_t": pixels_t, "points_t": points_t, "boxes": boxes})
     return out
 
 

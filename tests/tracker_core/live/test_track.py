@@ -101,7 +101,9 @@ def slow_run(short_walk):
 
 @pytest.fixture(scope="module")
 def fast_run(long_walk):
-    return run_live(long_walk, FROM_TRUTH)   # the files' own 30 frames/s
+    # Played at 120 frames/s: faster than the tracker tracks these 160x120 views (it passed
+    # 30 frames/s on them, so the files' own rate no longer forces drops).
+    return run_live(long_walk, FROM_TRUTH, fps=120.0)
 
 
 def test_slow_source_drops_nothing_and_agrees_with_the_offline_tracker(short_walk, slow_run):
@@ -140,7 +142,7 @@ def test_fast_source_drops_frames_and_counts_every_one(long_walk, fast_run):
         assert summary.tracked + summary.dropped[k] + summary.unused[k] == 48
         assert summary.unused[k] <= 1
     assert summary.dropped_frames == max(summary.dropped)
-    assert summary.tracking_fps < 30.0
+    assert summary.tracking_fps < 120.0
     errors = mean_error_mm(long_walk, tracker, results)
     assert errors.mean() < MAX_MEAN_MM, errors.round()
 

@@ -1,0 +1,377 @@
+"""Compiled (numba) loops of the contour search and of the contour forces.
+
+:func:`tracker_core.fitting.model_contour.project_model_contour` and
+:func:`tracker_core.fitting.forces.contour_forces` spend most of their numpy time building
+temporaries (gathers over ~8,000 edges, ``np.repeat`` of the samples, boolean compaction
+of a dozen arrays, the field's 4 x 4 pixel stencils). The kernels here do the same
+arithmetic in plain loops:
+
+* :func:`contour_samples`: the front-facing test, the contour edges, their outward 2D
+  normals and the samples along them (one pass over the faces, one over the edges, one
+  over the samples);
+* :func:`visible_samples`: the visibility probe against the union mask and the
+  compaction of the kept samples (face, link and person per sample included);
+* :func:`single_person_forces` and :func:`unit_directions`: the field sample, the 2D
+  forces and the unit 3D directions of ``contour_forces`` for one person.
+
+They are used for cameras **without distortion** only (and the forces for one person
+only); the other cases keep the numpy/OpenCV code. The callers keep the parts that are
+matrix products (``camera.project_h`` of the vertices and the samples, the
+back-projection ``camera.steps_at_depth_t``) and the mask drawing (``cv2.convexHull`` +
+``cv2.fillConvexPoly``), so that every floating-point step is the numpy code's, in the
+same order: the results are the same bit for bit.
+
+Compiled with ``cache=True``: the machine code is written to ``__pycache__`` next to this
+file on first use and loaded from there by later processes.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["contour_samples", "visible_samples"]
+
+
+@numba.njit(cache=True, nogil=True)
+def contour_samples(verts_h, uv, depth, centre, normals_t, offsets, ef0, ef1, quad, faces2,
+                    spacing, near_m):
+    """Samples along the occluding-contour edges (before the visibility test).
+
+    Parameters
+    ----------
+    verts_h : ndarray (4, V) float64
+        World vertices (metres), one per column, with a last row of ones.
+    uv : ndarray (2, V) float64, px
+        The vertices' pixels (``camera.project_h`` of the homogeneous vertices).
+    depth : ndarray (V,) float64, metres
+        The vertices' camera-frame z.
+    centre : ndarray (3,) float64, metres, world
+        Camera centre.
+    normals_t : ndarray (3, F) float64, unit, world
+        Face normals, one per column.
+    offsets : ndarray (F,) float64, metres
+        ``n_f . x0_f`` of every face (normal dotted with one of its vertices).
+    ef0, ef1 : ndarray (E,) intp
+        The two faces of every edge.
+    quad : ndarray (4, E) intp
+        Rows: the edge's two end vertices, then the opposite vertex of face ``ef0`` and of
+        face ``ef1``.
+    faces2 : ndarray (2, E) intp
+        The faces reported for the edge (``faces2[0]`` when face ``ef0`` is the front one,
+        else ``faces2[1]``).
+    spacing : float
+        Sample spacing along the projected edge, px (at least one sample per edge).
+    near_m : float
+        Edges with an end vertex closer than this (camera z, metres) are skipped.
+
+    Returns
+    -------
+    points_h : ndarray (4, S) float64
+        World samples (metres) with a last row of ones, edge by edge in edge order,
+        ``a + (k + 0.5) / n (b - a)`` for ``k < n`` samples of edge ``a b``.
+    face : ndarray (S,) intp
+        Front face of each sample's edge.
+    normal : ndarray (2, S) float64, unit
+        Outward 2D normal of each sample's projected edge (away from both faces' opposite
+        vertices).
+
+    An edge is on the contour when exactly one of its faces is front-facing
+    (``offset - centre . n < 0``); it is skipped when it is near the camera, projects to
+    less than 1e-9 px, or its opposite vertices do not tell a side (``|side| <= 1e-12``).
+    """
+    n_faces = offsets.shape[0]
+    n_edges = ef0.shape[0]
+    front = np.empty(n_faces, np.bool_)
+    c0, c1, c2 = centre[0], centre[1], centre[2]
+    for f in range(n_faces):
+        front[f] = offsets[f] - (c0 * normals_t[0, f] + c1 * normals_t[1, f]
+                                 + c2 * normals_t[2, f]) < 0.0
+    # pass 1: the contour edges, their normals and sample counts
+    sel = np.empty(n_edges, np.intp)
+    count = np.empty(n_edges, np.intp)
+    nrm = np.empty((2, n_edges))
+    m = 0
+    total = 0
+    for e in range(n_edges):
+        f0 = front[ef0[e]]
+        if f0 == front[ef1[e]]:
+            continue
+        a, b, o0, o1 = quad[0, e], quad[1, e], quad[2, e], quad[3, e]
+        if not (depth[a] >= near_m and depth[b] >= near_m):
+            continue
+        au, av = uv[0, a], uv[1, a]
+        du = uv[0, b] - au
+        dv = uv[1, b] - av
+        length = np.hypot(du, dv)
+        iu = (uv[0, o0] - au) + (uv[0, o1] - au)
+        iv = (uv[1, o0] - av) + (uv[1, o1] - av)
+        side = dv * iu - du * iv
+        if not (length > 1e-9 and abs(side) > 1e-12):
+            continue
+        scale = (-1.0 if side > 0.0 else 1.0) / length
+        nrm[0, m] = dv * scale
+        nrm[1, m] = -(du * scale)
+        n = np.ceil(length / spacing)
+        if n < 1.0:
+            n = 1.0
+        sel[m] = e
+        count[m] = np.intp(n)
+        total += np.intp(n)
+        m += 1
+    # pass 2: the samples
+    points = np.empty((4, total))
+    face = np.empty(total, np.intp)
+    normal = np.empty((2, total))
+    k = 0
+    for j in range(m):
+        e = sel[j]
+        n = count[j]
+        a, b = quad[0, e], quad[1, e]
+        ff = faces2[0, e] if front[ef0[e]] else faces2[1, e]
+        for q in range(n):
+            t = (q + 0.5) / n
+            for r in range(4):
+                points[r, k] = verts_h[r, a] + t * (verts_h[r, b] - verts_h[r, a])
+            face[k] = ff
+            normal[0, k] = nrm[0, j]
+            normal[1, k] = nrm[1, j]
+            k += 1
+    return points, face, normal
+
+
+@numba.njit(cache=True, nogil=True)
+def visible_samples(points_h, pixels, sample_depth, face, normal, union, offset_px, near_m,
+                    face_person, face_link, face_start):
+    """The samples on the outer boundary of the persons' union mask, compacted.
+
+    Parameters
+    ----------
+    points_h, face, normal
+        What :func:`contour_samples` returned (S samples).
+    pixels : ndarray (2, S) float64, px, and sample_depth (S,) float64, metres
+        The samples' projection (``camera.project_h(points_h)``).
+    union : ndarray (H, W) bool
+        Union of every person's projected model.
+    offset_px : float
+        Probe distance along the outward normal, px.
+    near_m : float
+        Samples with camera z at most this (metres) are dropped.
+    face_person, face_link : ndarray (F,) intp
+        Person and skeleton link of every (stacked) face.
+    face_start : ndarray (P,) intp
+        First stacked face of every person.
+
+    Returns
+    -------
+    pixels_t : ndarray (2, M) float64, px, and ``pixels`` (M, 2), the same values
+    points_t : ndarray (3, M) float64, metres, world, and ``points`` (M, 3)
+    depth : ndarray (M,) float64, metres
+    face : ndarray (M,) intp, index into the person's own faces
+    link, person : ndarray (M,) intp
+    normal : ndarray (M, 2) float64, unit
+
+    A sample is kept when its pixel is finite, its depth is more than ``near_m``, and the
+    pixel nearest (``rint``) to ``pixel + offset_px normal`` is off the image or empty in
+    ``union``. The kept samples stay in their order.
+    """
+    h, w = union.shape
+    n = face.shape[0]
+    keep = np.empty(n, np.bool_)
+    m = 0
+    for i in range(n):
+        pu, pv = pixels[0, i], pixels[1, i]
+        ok = np.isfinite(pu) and np.isfinite(pv) and sample_depth[i] > near_m
+        if not ok:
+            pu = -1.0
+            pv = -1.0
+        qu = np.rint(offset_px * normal[0, i] + pu)
+        qv = np.rint(offset_px * normal[1, i] + pv)
+        if qu >= 0 and qu < w and qv >= 0 and qv < h:
+            if union[np.intp(qv), np.intp(qu)]:
+                ok = False
+        keep[i] = ok
+        if ok:
+            m += 1
+    pixels_t = np.empty((2, m))
+    pixels_r = np.empty((m, 2))
+    points_t = np.empty((3, m))
+    points_r = np.empty((m, 3))
+    depth = np.empty(m)
+    face_out = np.empty(m, np.intp)
+    link = np.empty(m, np.intp)
+    person = np.empty(m, np.intp)
+    normal_r = np.empty((m, 2))
+    j = 0
+    for i in range(n):
+        if not keep[i]:
+            continue
+        for r in range(2):
+            pixels_t[r, j] = pixels[r, i]
+            pixels_r[j, r] = pixels[r, i]
+            normal_r[j, r] = normal[r, i]
+        for r in range(3):
+            points_t[r, j] = points_h[r, i]
+            points_r[j, r] = points_h[r, i]
+        depth[j] = sample_depth[i]
+        f = face[i]
+        p = face_person[f]
+        person[j] = p
+        link[j] = face_link[f]
+        face_out[j] = f - face_start[p]
+        j += 1
+    return pixels_t, pixels_r, points_t, points_r, depth, face_out, link, person, normal_r
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cell(T, Tx, Ty, has_grad, r, c):
+    """``T``, ``Tx``, ``Ty`` at pixel (row r, column c) as float32: the gradient arrays'
+    values, or without them (``has_grad`` False) :func:`~tracker_core.field.distance_field.
+    central_gradient`'s float32 central difference, halved (one-sided, unhalved, on the
+    image border)."""
+    h, w = T.shape
+    t = np.float32(T[r, c])
+    if has_grad:
+        return t, np.float32(Tx[r, c]), np.float32(Ty[r, c])
+    half = np.float32(0.5)
+    if c == 0:
+        tx = np.float32(np.float32(T[r, 1]) - np.float32(T[r, 0]))
+    elif c == w - 1:
+        tx = np.float32(np.float32(T[r, w - 1]) - np.float32(T[r, w - 2]))
+    else:
+        tx = np.float32(np.float32(np.float32(T[r, c + 1]) - np.float32(T[r, c - 1])) * half)
+    if r == 0:
+        ty = np.float32(np.float32(T[1, c]) - np.float32(T[0, c]))
+    elif r == h - 1:
+        ty = np.float32(np.float32(T[h - 1, c]) - np.float32(T[h - 2, c]))
+    else:
+        ty = np.float32(np.float32(np.float32(T[r + 1, c]) - np.float32(T[r - 1, c])) * half)
+    return t, tx, ty
+
+
+@numba.njit(cache=True, nogil=True)
+def single_person_forces(pixels_t, T, Tx, Ty, has_grad, min_gradient, max_distance_px):
+    """Field sample and 2D forces of :func:`tracker_core.fitting.forces.contour_forces` for
+    one person (no multi-person rules).
+
+    Parameters
+    ----------
+    pixels_t : ndarray (2, N) float64, px
+        Finite contour pixels (u, v).
+    T : ndarray (H, W), float32 (any float dtype is read as float32), px
+        The signed distance field; ``H, W >= 2``.
+    Tx, Ty : ndarray (H, W) float32
+        Its gradient arrays when ``has_grad``; otherwise ignored (pass ``T``) and the
+        central differences are taken at the pixels read.
+    has_grad : bool
+    min_gradient : float
+        ``MIN_GRADIENT``: points with a smaller ``|grad T|`` are dropped.
+    max_distance_px : float
+        Clip of ``|T|``, px.
+
+    Returns
+    -------
+    kept : ndarray (N,) bool
+    T_kept : ndarray (N,) float64, px, 0 where dropped
+    unit : ndarray (2, N) float64, unit ``grad T`` (0 where dropped)
+    unit_r : ndarray (N, 2), the same values one point per row
+    f2 : ndarray (2, N) float64, px, ``-clip(T) unit``, and f2_r (N, 2)
+    resultant : ndarray (2,) float64, px, ``sum f2`` (summed in point order)
+
+    ``DistanceField.sample``'s bilinear interpolation, step for step: each point clamped
+    to ``[0, W - 1] x [0, H - 1]``, the float32 values of its cell's four pixels times
+    float64 weights, summed in the order (0, 0), (0, 1), (1, 0), (1, 1); "in image" is
+    ``[-0.5, W - 0.5] x [-0.5, H - 0.5]`` before the clamp.
+    """
+    # Two inlined copies of one loop, one per kind of field: a run-time test of has_grad
+    # inside the loop makes it several times slower.
+    if has_grad:
+        return _forces_loop(pixels_t, T, Tx, Ty, True, min_gradient, max_distance_px)
+    return _forces_loop(pixels_t, T, T, T, False, min_gradient, max_distance_px)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _forces_loop(pixels_t, T, Tx, Ty, has_grad, min_gradient, max_distance_px):
+    """The loop of :func:`single_person_forces` (``has_grad`` a constant where inlined)."""
+    h, w = T.shape
+    n = pixels_t.shape[1]
+    kept = np.empty(n, np.bool_)
+    T_out = np.empty(n)
+    unit = np.empty((2, n))
+    unit_r = np.empty((n, 2))
+    f2 = np.empty((2, n))
+    f2_r = np.empty((n, 2))
+    res0 = 0.0
+    res1 = 0.0
+    for i in range(n):
+        u, v = pixels_t[0, i], pixels_t[1, i]
+        in_image = u >= -0.5 and u <= w - 0.5 and v >= -0.5 and v <= h - 0.5
+        uc = min(max(u, 0.0), w - 1.0)
+        vc = min(max(v, 0.0), h - 1.0)
+        u0 = min(np.intp(uc), w - 2)
+        v0 = min(np.intp(vc), h - 2)
+        fu = uc - u0
+        fv = vc - v0
+        r0, r1 = 1.0 - fv, fv
+        k0, k1 = 1.0 - fu, fu
+        t00, x00, y00 = _cell(T, Tx, Ty, has_grad, v0, u0)
+        t01, x01, y01 = _cell(T, Tx, Ty, has_grad, v0, u0 + 1)
+        t10, x10, y10 = _cell(T, Tx, Ty, has_grad, v0 + 1, u0)
+        t11, x11, y11 = _cell(T, Tx, Ty, has_grad, v0 + 1, u0 + 1)
+        w00, w01, w10, w11 = r0 * k0, r0 * k1, r1 * k0, r1 * k1
+        t = np.float64(t00) * w00 + np.float64(t01) * w01
+        t += np.float64(t10) * w10
+        t += np.float64(t11) * w11
+        gx = np.float64(x00) * w00 + np.float64(x01) * w01
+        gx += np.float64(x10) * w10
+        gx += np.float64(x11) * w11
+        gy = np.float64(y00) * w00 + np.float64(y01) * w01
+        gy += np.float64(y10) * w10
+        gy += np.float64(y11) * w11
+        gnorm = np.hypot(gx, gy)
+        ok = in_image and gnorm >= min_gradient and np.isfinite(t)
+        kept[i] = ok
+        if ok:
+            ux, uy = gx / gnorm, gy / gnorm
+            mag = max(t, -max_distance_px)
+            mag = min(mag, max_distance_px)
+            mag = 0.0 - mag
+        else:
+            t = 0.0
+            ux, uy = 0.0, 0.0
+            mag = 0.0 - 0.0
+        T_out[i] = t
+        unit[0, i] = ux
+        unit[1, i] = uy
+        unit_r[i, 0] = ux
+        unit_r[i, 1] = uy
+        a, b = mag * ux, mag * uy
+        f2[0, i] = a
+        f2[1, i] = b
+        f2_r[i, 0] = a
+        f2_r[i, 1] = b
+        res0 += a
+        res1 += b
+    return kept, T_out, unit, unit_r, f2, f2_r, np.array([res0, res1])
+
+
+@numba.njit(cache=True, nogil=True)
+def unit_directions(d3, kept):
+    """``d3 / |d3|`` where ``kept`` and ``|d3| > 0``, else 0, in place; returns ``d3``
+    (3, N) float64 and the same values one point per row, (N, 3)."""
+    n = d3.shape[1]
+    rows = np.empty((n, 3))
+    for i in range(n):
+        x, y, z = d3[0, i], d3[1, i], d3[2, i]
+        norm = np.sqrt(x * x + y * y + z * z)
+        if kept[i] and norm > 0:
+            x, y, z = x / norm, y / norm, z / norm
+        else:
+            x, y, z = 0.0, 0.0, 0.0
+        d3[0, i] = x
+        d3[1, i] = y
+        d3[2, i] = z
+        rows[i, 0] = x
+        rows[i, 1] = y
+        rows[i, 2] = z
+    return d3, rows
