@@ -460,9 +460,6 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
         if camera._pinhole and _kernels is not None:
             return _project_compiled(camera, bodies, stack, verts_h, normals_t, offsets,
                                      float(sample_spacing_px), float(visibility_offset_px))
-    masks = np.zeros((n_bodies, h, w), dtype=np.uint8)
-    boxes = np.zeros((n_bodies, 4), dtype=np.intp)
-    limit = 8.0 * max(h, w)  # keeps fixed-point pixels inside int32
     if n_bodies:
         points, face, normal, uv_all, vdepth = _person_contour(
             camera, camera._centre, verts_h, normals_t, offsets, stack, sample_spacing_px)
@@ -472,25 +469,13 @@ def project_model_contour(camera: Camera, bodies: Sequence[PosedMesh], *,
         if n_bodies > 1:
             starts = np.cumsum([0] + [b.topology.mesh.n_faces for b in bodies[:-1]])
             face = face - np.asarray(starts, dtype=np.intp)[person]
-        vs = stack.vertex_start
-        for p, body in enumerate(bodies):
-            uv_t, vd = uv_all[:, vs[p]:vs[p + 1]], vdepth[vs[p]:vs[p + 1]]
-            pts, slices = _hull_points(body.topology, uv_t, vd, limit)
-            _fill_hulls(masks[p], pts, slices)
-            if n_bodies > 1:
-                boxes[p] = _box(body.topology, uv_t, slices, w, h)
+        person_masks, union, boxes = _draw_masks(camera, bodies, stack, uv_all, vdepth)
     else:
         points, normal = np.ones((4, 0)), np.zeros((2, 0))
         face = link = person = np.zeros(0, dtype=np.intp)
-    person_masks = masks.view(bool)  # filled with 1 on 0: already 0/1
-    if n_bodies == 1:
-        union = person_masks[0]
-    elif n_bodies == 2:
-        union = np.logical_or(person_masks[0], person_masks[1])
-    elif n_bodies:
-        union = np.logical_or.reduce(person_masks, axis=0)
-    else:
+        person_masks = np.zeros((0, h, w), dtype=bool)
         union = np.zeros((h, w), dtype=bool)
+        boxes = np.zeros((0, 4), dtype=np.intp)
     pixels, depth = camera.project_h(points)
     finite = np.isfinite(pixels).all(axis=0)
     finite &= depth > NEAR_M
@@ -527,7 +512,7 @@ def _draw_masks(camera: Camera, bodies: Sequence[PosedMesh], stack: _Stack, uv_a
     n_bodies = len(bodies)
     masks = np.zeros((n_bodies, h, w), dtype=np.uint8)
     boxes = np.zeros((n_bodies, 4), dtype=np.intp)
-    limit = 8.0 * max(h, w)
+    limit = 8.0 * max(h, w)  # keeps fixed-point pixels inside int32
     vs = stack.vertex_start
     for p, body in enumerate(bodies):
         uv_t, vd = uv_all[:, vs[p]:vs[p + 1]], vdepth[vs[p]:vs[p + 1]]
