@@ -60,7 +60,7 @@ from tracker_core.geometry.camera import Camera
 
 try:  # compiled loops for one person in a camera without distortion (numpy otherwise)
     from tracker_core.fitting import kernels as _kernels
-except ImportError:  # pragma: no cover
+except (ImportError, RuntimeError):  # pragma: no cover - no numba, or no writable cache dir
     _kernels = None
 
 __all__ = ["ContourForces", "contour_forces", "MIN_GRADIENT"]

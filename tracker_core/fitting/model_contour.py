@@ -56,7 +56,7 @@ from tracker_core.geometry.camera import Camera
 
 try:  # compiled loops for cameras without distortion (numpy below when numba is missing)
     from tracker_core.fitting import kernels as _kernels
-except ImportError:  # pragma: no cover
+except (ImportError, RuntimeError):  # pragma: no cover - no numba, or no writable cache dir
     _kernels = None
 
 __all__ = ["MeshTopology", "PosedMesh", "ModelContour", "project_model_contour", "project_model_mask"]
