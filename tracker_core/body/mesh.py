@@ -30,6 +30,23 @@ from tracker_core.errors import BodyModelError
 _X, _Y, _Z = np.eye(3)
 
 
+def link_runs(links: np.ndarray) -> tuple[tuple[int, int, int], ...]:
+    """``(link, start, stop)`` of each run of equal entries of ``links`` when it is sorted
+    (entries stored link by link, as :func:`build_body_mesh` stores vertices and faces), so
+    per-link work is one slice per link; empty when ``links`` is empty or unsorted.
+
+    Parameters
+    ----------
+    links : ndarray of shape (N,), int
+    """
+    links = np.asarray(links)
+    if not links.size or not (np.diff(links) >= 0).all():
+        return ()
+    starts = np.flatnonzero(np.r_[True, links[1:] != links[:-1]])
+    stops = np.r_[starts[1:], links.size]
+    return tuple((int(links[a]), int(a), int(b)) for a, b in zip(starts, stops))
+
+
 @dataclass(frozen=True)
 class _Capsule:
     """A tapered elliptic capsule in link coordinates (metres).
@@ -201,13 +218,7 @@ class BodyMesh:
         object.__setattr__(self, "_homogeneous", homogeneous)
         # One point per column, for :meth:`vertices_t` (one small matrix product per link).
         object.__setattr__(self, "_homogeneous_t", np.ascontiguousarray(homogeneous.T))
-        vl = np.asarray(self.vertex_link)
-        runs: tuple = ()
-        if vl.size and (np.diff(vl) >= 0).all():
-            starts = np.flatnonzero(np.r_[True, vl[1:] != vl[:-1]])
-            stops = np.r_[starts[1:], vl.size]
-            runs = tuple((int(vl[a]), int(a), int(b)) for a, b in zip(starts, stops))
-        object.__setattr__(self, "_vertex_runs", runs)
+        object.__setattr__(self, "_vertex_runs", link_runs(self.vertex_link))
         for value in (*vars(self).values(),):
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)

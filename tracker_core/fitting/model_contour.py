@@ -50,7 +50,7 @@ import cv2
 import numpy as np
 
 from tracker_core.body.kinematics import Kinematics
-from tracker_core.body.mesh import BodyMesh
+from tracker_core.body.mesh import BodyMesh, link_runs
 from tracker_core.errors import InputError
 from tracker_core.geometry.camera import Camera
 
@@ -97,13 +97,7 @@ class MeshTopology:
     _columns: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        fl = np.asarray(self.mesh.face_link)
-        runs: tuple = ()
-        if fl.size and (np.diff(fl) >= 0).all():
-            starts = np.flatnonzero(np.r_[True, fl[1:] != fl[:-1]])
-            stops = np.r_[starts[1:], fl.size]
-            runs = tuple((int(fl[a]), int(a), int(b)) for a, b in zip(starts, stops))
-        object.__setattr__(self, "face_link_runs", runs)
+        object.__setattr__(self, "face_link_runs", link_runs(self.mesh.face_link))
         # Contiguous columns of the per-edge tables (gathers with them skip a strided copy).
         ef, edges, opp = self.mesh.edge_faces, self.mesh.edges, self.edge_opposite
         columns = tuple(np.ascontiguousarray(a) for a in
