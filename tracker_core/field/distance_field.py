@@ -205,6 +205,19 @@ class DistanceField:
         """``dT/dv``, (H, W) float32 px per px, read-only (see the class docstring)."""
         return self._gradient()[1]
 
+    def without_gradient(self, mask: np.ndarray) -> DistanceField:
+        """The same field with ``Tx = Ty = 0`` on ``mask`` ((H, W) bool): contour points
+        there get no force and drop out of the fit (``|grad T|`` below
+        :data:`~tracker_core.fitting.forces.MIN_GRADIENT`), those next to it a weaker one
+        (bilinear sampling). ``T`` is unchanged."""
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != self.shape:
+            raise InputError("DistanceField.without_gradient", "mask", f"shape {mask.shape}",
+                             f"{self.shape} like T")
+        zero = np.float32(0.0)
+        return DistanceField(self.T, np.where(mask, zero, self.Tx), np.where(mask, zero, self.Ty),
+                             self.contour_mask, self.band_mask, self.backend)
+
     @property
     def shape(self) -> tuple[int, int]:
         """(H, W) of the image."""

@@ -82,13 +82,14 @@ class ClutterConfig:
     """Static foreground clutter: objects absent from the plate but present in every frame.
 
     A pixel is *static foreground* when it is foreground in at least
-    ``min_foreground_fraction`` of ``sample_frames`` frames spread over the sequence and its
-    intensity never changes (temporal standard deviation at most ``max_std``, 8-bit levels).
+    ``min_foreground_fraction`` of ``sample_frames`` frames spread over the sequence and it
+    mostly looks the same: each of its colour channels lies in one ``mode_width_levels``
+    wide window in at least ``min_mode_fraction`` of them.
     A chair that is missing from the plate, a checkerboard left on the floor: their pixels
     pass both tests. So do the pixels of a person who sits perfectly still, which is why the
     mask is not subtracted blindly (see :mod:`tracker_core.tracking.observe`): a static
-    component of the silhouette that the tracked model does not cover (beyond
-    ``model_margin_px``) is removed; static pixels the model covers are kept.
+    pixel showing its usual look is kept where the track's anchor says it is the person's,
+    and elsewhere it is background and the view is unsure there.
 
     Attributes
     ----------
@@ -102,9 +103,20 @@ class ClutterConfig:
     min_foreground_fraction : float
         Fraction of the sampled frames a pixel must be foreground in, in (0, 1].
     max_std : float
-        Largest temporal standard deviation of the pixel's grey level, 8-bit units.
+        Largest temporal standard deviation of the grey level of a pixel that never changes
+        (``StaticClutter.still``: it tells a still person from a moving one before any model
+        exists), 8-bit units.
+    min_mode_fraction : float
+        Fraction of the sampled frames that must show the pixel's usual look, in (0, 1]:
+        a chair somebody sits in front of for less than half the clip is still learnt.
+    mode_width_levels : float
+        Width of the window of that usual look in each colour channel, 8-bit levels (> 0).
     model_margin_px : int
-        Static pixels within this distance of the projected model are kept, px.
+        Before any model exists (the first frame), static pixels within this distance of
+        the silhouette's moving part are kept, px.
+    unsure_margin_px : int
+        Once the track's anchor is known, static pixels showing the clutter's look outside
+        it, grown by this, are where the view is unsure (no force from there), px.
     moving_fraction : float
         A silhouette at least this fraction of which is not static shows a moving person:
         there, static pixels outside the (closed, hole-filled) moving part are clutter even
@@ -118,7 +130,10 @@ class ClutterConfig:
     min_frames: int = 30
     min_foreground_fraction: float = 0.95
     max_std: float = 6.0
+    min_mode_fraction: float = 0.5
+    mode_width_levels: float = 24.0
     model_margin_px: int = 6
+    unsure_margin_px: int = 2
     moving_fraction: float = 0.4
 
     def __post_init__(self) -> None:
@@ -131,8 +146,14 @@ class ClutterConfig:
                and 0 < self.min_foreground_fraction <= 1,
                "min_foreground_fraction", self.min_foreground_fraction, "in (0, 1]")
         _check(s, _is_number(self.max_std) and self.max_std >= 0, "max_std", self.max_std, ">= 0")
+        _check(s, _is_number(self.min_mode_fraction) and 0 < self.min_mode_fraction <= 1,
+               "min_mode_fraction", self.min_mode_fraction, "in (0, 1]")
+        _check(s, _is_number(self.mode_width_levels) and self.mode_width_levels > 0,
+               "mode_width_levels", self.mode_width_levels, "> 0")
         _check(s, isinstance(self.model_margin_px, int) and self.model_margin_px >= 0,
                "model_margin_px", self.model_margin_px, "an integer >= 0")
+        _check(s, isinstance(self.unsure_margin_px, int) and self.unsure_margin_px >= 0,
+               "unsure_margin_px", self.unsure_margin_px, "an integer >= 0")
         _check(s, _is_number(self.moving_fraction) and 0 <= self.moving_fraction <= 1,
                "moving_fraction", self.moving_fraction, "in [0, 1]")
 

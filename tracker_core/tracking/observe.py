@@ -29,21 +29,29 @@ Static clutter
 --------------
 Objects that are missing from the plate but present all the time (a chair, a checkerboard)
 are foreground in every frame. :func:`learn_static_clutter` finds the pixels that are
-foreground in nearly every sampled frame and whose grey level never changes, and their
-appearance (the per-pixel median of the sampled frames). A still person passes the same
-test, and so do feet planted for the whole clip, so the clutter is not simply cut out.
-Instead, a static pixel far (beyond ``ClutterConfig.model_margin_px``) from where the person
-is known to be (the projection of the predicted model, ``keep_masks`` from the tracker, and
-the silhouette's moving part, :func:`person_region`) is foreground only when it differs from
-the empty plate *and* from the clutter's own appearance: the chair becomes background, but
-a person passing in front of it, or sitting down on it ahead of the model, differs from both
-and stays foreground. Near the person the empty plate is used, so a seated person keeps the chair
-parts inside their outline and loses the rest (the legs of the chair, the part of its back
-beside them). The tracker's masks also hold the model of the first tracked frame
-(``TrackState.anchor``): a static pixel never changes, so one the person covered then (feet
-planted for the whole clip) is the person's on every frame, even when the model has strayed
-beyond the margin; without it, a stray model lost those feet and strayed further. Before any model exists, a still person's silhouette is kept whole, clutter
-and all, except for static components that hardly anything moving touches.
+foreground in nearly every sampled frame and mostly look the same, and that usual look: a
+chair somebody sits in front of for less than half the clip is learnt with the chair's
+look. A still person passes the same test, and so do feet planted for the whole clip, so the
+clutter is not simply cut out:
+
+- Before any model exists (the first frame), a static pixel far (beyond
+  ``ClutterConfig.model_margin_px``) from the silhouette's moving part
+  (:func:`person_region`, judged from the pixels that never change) is foreground only
+  when it differs from the empty plate *and* from the clutter's usual look; near it the
+  plate alone decides. A still person's silhouette is kept whole, clutter and all, except
+  for static components that hardly anything moving touches.
+- Once the tracker knows where the person's static pixels are (``keep_masks``: the track's
+  anchor, the static pixels that showed their usual look inside the first tracked frame's
+  model, :class:`~tracker_core.tracking.tracker.TrackState`), a static pixel showing its
+  usual look is the person's inside that mask and background elsewhere, whatever the model
+  does now; a pixel that differs from it (the person in front of the chair, sitting on it)
+  is foreground. Where it shows the usual look outside the mask, the image cannot tell a
+  chair leg from a shin behind it: that region, grown by ``unsure_margin_px``, is
+  ``CameraView.unsure``, and the distance field's gradient is zeroed there, so model contour
+  points on it take no force (the fit's contour is cut there, not pulled to the cut).
+  Keeping whatever the predicted model covered instead made a straying model claim the
+  chair and stray further (``fieldtrack bench accuracy --seeds 3``, sitting down and
+  standing up, 4 cameras: 115, 323 and 214 mm before, 60, 310 and 98 mm now).
 """
 
 from __future__ import annotations
@@ -80,6 +88,7 @@ __all__ = [
     "StaticClutter",
     "clutter_zone",
     "learn_static_clutter",
+    "unsure_region",
     "person_region",
     "sample_indices",
 ]
@@ -118,6 +127,15 @@ class CameraView:
         False: left out of this frame (``reason`` says why).
     reason : str
         Empty when used.
+    looks_static : ndarray of shape (H, W) and dtype bool, or None
+        Static-clutter pixels that differ from the plate but show the clutter's usual look
+        this frame (a chair, or a person who keeps still there); None for a camera without
+        static clutter. The tracker's ``TrackState.anchor`` keeps those its first model
+        covers.
+    unsure : ndarray of shape (H, W) and dtype bool, or None
+        Where the image cannot tell the person from static clutter (:func:`unsure_region`):
+        the distance field's gradient is zero there, so the fit takes no force from it.
+        None when there is no such pixel (or no model was given to the observer).
     """
 
     camera: Camera
@@ -128,6 +146,8 @@ class CameraView:
     skin_blobs: tuple[Blob, ...]
     used: bool
     reason: str = ""
+    looks_static: np.ndarray | None = None
+    unsure: np.ndarray | None = None
 
     @property
     def name(self) -> str:
@@ -181,19 +201,33 @@ class StaticClutter:
     Attributes
     ----------
     mask : ndarray of shape (H, W) and dtype bool
-        Pixels foreground in nearly every frame whose content never changes.
+        Pixels foreground in nearly every frame that mostly look the same.
     appearance : ndarray of shape (H, W, 3) and dtype uint8
-        Their usual colour (median of the sampled frames), RGB; elsewhere the plate.
+        Their usual colour (mean of the sampled frames that show it), RGB; elsewhere the
+        plate.
+    still : ndarray of shape (H, W) and dtype bool
+        Foreground in nearly every frame and never changing (grey-level standard deviation
+        at most ``ClutterConfig.max_std``): what :func:`person_region` judges motion by.
     """
 
     mask: np.ndarray
     appearance: np.ndarray
+    still: np.ndarray
 
 
 def learn_static_clutter(silhouettes: Sequence[np.ndarray], images: Sequence[np.ndarray],
                          plate: np.ndarray,
                          config: ClutterConfig = ClutterConfig()) -> StaticClutter:
-    """Pixels that are foreground in nearly every frame and never change, and their colour.
+    """Pixels that are foreground in nearly every frame and mostly look the same, and their look.
+
+    A pixel is static clutter when it is foreground in at least ``min_foreground_fraction``
+    of the frames and its colour stays within one ``mode_width_levels`` wide window per
+    channel (the densest one of each) in at least ``min_mode_fraction`` of them. Its
+    appearance is the mean colour of those frames. Requiring a *majority* look rather than
+    one that never changes also learns the parts of a chair that somebody sits in front of
+    for a while (the seat under the thighs, the legs behind the shins): their usual look is
+    the chair's. ``StaticClutter.still`` keeps the stricter test (grey-level standard
+    deviation at most ``max_std``), for judging motion before any model exists.
 
     Parameters
     ----------
@@ -204,7 +238,7 @@ def learn_static_clutter(silhouettes: Sequence[np.ndarray], images: Sequence[np.
     plate : ndarray of shape (H, W, 3) and dtype uint8
         The camera's empty plate.
     config : ClutterConfig
-        ``min_foreground_fraction`` and ``max_std`` (grey-level standard deviation, 8-bit).
+        ``min_foreground_fraction``, ``min_mode_fraction`` and ``mode_width_levels``.
 
     Returns
     -------
@@ -215,23 +249,47 @@ def learn_static_clutter(silhouettes: Sequence[np.ndarray], images: Sequence[np.
                          f"{len(silhouettes)} silhouettes, {len(images)} images",
                          "as many silhouettes as images, at least 2")
     shape = np.asarray(silhouettes[0]).shape
-    count = np.zeros(shape, np.float32)
+    count = np.zeros(shape, np.int32)
     s1 = np.zeros(shape, np.float64)
     s2 = np.zeros(shape, np.float64)
+    stack = np.empty((len(images), *shape, 3), np.uint8)
     for k, (mask, image) in enumerate(zip(silhouettes, images)):
         mask = np.asarray(mask)
         if mask.shape != shape or image.shape[:2] != shape:
             raise InputError("learn_static_clutter", f"frames[{k}]",
                              f"shapes {mask.shape}, {image.shape}", f"{shape} like frame 0")
         count += mask
-        grey = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2GRAY).astype(np.float64)
-        s1 += grey
-        s2 += grey * grey
-    n = float(len(images))
+        stack[k] = image
+        g = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2GRAY).astype(np.float64)
+        s1 += g
+        s2 += g * g
+    n = len(images)
     std = np.sqrt(np.maximum(s2 / n - (s1 / n) ** 2, 0.0))
-    static = (count >= config.min_foreground_fraction * n) & (std <= config.max_std)
-    appearance = np.where(static[..., None], temporal_median_plate(images), plate)
-    return StaticClutter(static, appearance.astype(np.uint8))
+    # Per colour channel, the densest window of three bins of a third of the mode width each
+    # (a histogram per pixel, bins x H x W counts, summed over neighbouring bins); the
+    # frames inside the window of all three channels show the usual look.
+    bin_levels = max(config.mode_width_levels / 3.0, 1.0)
+    n_bins = int(np.ceil(256.0 / bin_levels))
+    flat = np.arange(int(np.prod(shape)))
+    members = np.ones((n, *shape), bool)
+    for c in range(3):
+        bins = np.minimum((stack[..., c] / bin_levels).astype(np.intp), n_bins - 1)
+        hist = np.zeros((n_bins + 2, flat.size), np.int16)
+        for b in bins:
+            hist[b.ravel() + 1, flat] += 1
+        window = hist[:-2] + hist[1:-1] + hist[2:]
+        centre = np.argmax(window, axis=0).reshape(shape)
+        members &= np.abs(bins - centre[None]) <= 1
+    support = members.sum(axis=0)
+    always = count >= config.min_foreground_fraction * n
+    static = always & (support >= config.min_mode_fraction * n)
+    still = always & (std <= config.max_std)
+    colour_sum = np.zeros((*shape, 3), np.float64)
+    for k in range(n):
+        colour_sum += np.where(members[k][..., None], stack[k], 0)
+    mean = colour_sum / np.maximum(members.sum(axis=0), 1)[..., None]
+    appearance = np.where(static[..., None], np.clip(np.rint(mean), 0, 255), plate)
+    return StaticClutter(static, appearance.astype(np.uint8), still)
 
 
 _ALIVE_FRACTION = 0.05
@@ -273,6 +331,20 @@ def person_region(silhouette: np.ndarray, static: np.ndarray, *,
     alive = np.bincount(labels[moving], minlength=n) >= _ALIVE_FRACTION * np.maximum(total, 1)
     alive[0] = False
     return alive[labels]
+
+
+def unsure_region(looks_static: np.ndarray, margin_px: int) -> np.ndarray:
+    """Where the image cannot tell the person from static clutter, (H, W) bool.
+
+    ``looks_static`` (static pixels showing the clutter's usual look, not known to be the
+    person's) grown by ``margin_px``: the silhouette's edges there are the clutter's cut,
+    not the person's outline, so the fit takes no force from them (the distance field's
+    gradient is zeroed, :meth:`~tracker_core.field.DistanceField.without_gradient`).
+    """
+    if margin_px > 0 and looks_static.any():
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin_px + 1,) * 2)
+        return cv2.dilate(looks_static.view(np.uint8), kernel).view(bool)
+    return looks_static
 
 
 def clutter_zone(static: np.ndarray, keep: np.ndarray, margin_px: int) -> np.ndarray:
@@ -411,10 +483,12 @@ class Observer:
         decode_secs : float, keyword-only
             Time it took to decode ``images`` (recorded as the ``"decode"`` stage), seconds.
         keep_masks : mapping of str to ndarray (H, W) bool, optional
-            Camera -> where the tracked people are expected (projected predicted model).
-            Static clutter far from it and from the silhouette's moving part
-            (:func:`person_region`) is compared with its own appearance (module docstring);
-            without it, only the moving part counts.
+            Camera -> the static pixels known to be the tracked people's
+            (:func:`~tracker_core.tracking.tracker.expected_masks`: the track's anchor, or
+            the predicted model before it exists). Static clutter outside it is foreground
+            only where it differs from its own usual look, and where it shows that look the
+            view is unsure (``CameraView.unsure``). Without it (no model yet), static
+            pixels near the silhouette's moving part (:func:`person_region`) are kept.
 
         Returns
         -------
@@ -433,27 +507,31 @@ class Observer:
             image = images[self.rig.names.index(name)]
             t0 = time.perf_counter()
             clutter = self.clutter.get(name)
+            looks_static = unsure = None
             if clutter is None:
                 raw = silhouette = self.segmenters[name](image)
             else:
                 seg = self.segmenters[name]
                 against_plate = seg.raw(image)
                 raw = clean_mask(against_plate, cfg.segmentation)
-                model = None if keep_masks is None else keep_masks.get(name)
-                keep = person_region(raw, clutter.mask, moving_fraction=cfg.clutter.moving_fraction,
-                                     whole_components=model is None)
-                if model is not None:
-                    keep = keep | model
-                zone = clutter_zone(clutter.mask, keep, cfg.clutter.model_margin_px)
-                if zone.any():
-                    # In the zone, foreground must differ from the empty room *and* from the
-                    # clutter: matching either is background (the chair, or the room where
-                    # the chair was moved away).
-                    against_clutter = self._clutter_segmenters[name].raw(image)
+                known = None if keep_masks is None else keep_masks.get(name)
+                against_clutter = self._clutter_segmenters[name].raw(image)
+                looks_static = clutter.mask & against_plate & ~against_clutter
+                if known is None:
+                    # No model yet: static pixels away from the silhouette's moving part
+                    # must differ from the empty room *and* from the clutter.
+                    keep = person_region(raw, clutter.still,
+                                         moving_fraction=cfg.clutter.moving_fraction)
+                    zone = clutter_zone(clutter.mask, keep, cfg.clutter.model_margin_px)
                     combined = np.where(zone, against_plate & against_clutter, against_plate)
-                    silhouette = clean_mask(combined, cfg.segmentation)
                 else:
-                    silhouette = raw
+                    # Static pixels that show the clutter's look are the person's only where
+                    # known to be; elsewhere they are background, and unsure.
+                    combined = against_plate & (~clutter.mask | against_clutter | known)
+                    unsure = unsure_region(looks_static & ~known, cfg.clutter.unsure_margin_px)
+                    if not unsure.any():
+                        unsure = None
+                silhouette = clean_mask(combined, cfg.segmentation)
             t1 = time.perf_counter()
             secs["segmentation"] += t1 - t0
             area = int(np.count_nonzero(silhouette))
@@ -461,17 +539,20 @@ class Observer:
             if area == 0 or area < least:
                 reason = (f"empty silhouette ({area} px, less than "
                           f"{cfg.observe.min_silhouette_fraction:.2%} of the image)")
-                views.append(CameraView(cam, silhouette, raw, None, None, (), False, reason))
+                views.append(CameraView(cam, silhouette, raw, None, None, (), False, reason,
+                                        looks_static, unsure))
                 continue
             contour = contour_from_silhouette(silhouette, cfg.contour)
             t2 = time.perf_counter()
             secs["contour"] += t2 - t1
             dfield = compute_distance_field(contour.phi, cfg.field)
+            if unsure is not None and dfield.has_contour:
+                dfield = dfield.without_gradient(unsure)
             t3 = time.perf_counter()
             secs["field"] += t3 - t2
             if not dfield.has_contour:
                 views.append(CameraView(cam, silhouette, raw, contour, None, (), False,
-                                        "no contour in the image"))
+                                        "no contour in the image", looks_static, unsure))
                 continue
             blobs: tuple[Blob, ...] = ()
             if cfg.observe.skin and cfg.fit.enable_skin:
@@ -480,5 +561,6 @@ class Observer:
                 blobs = tuple(b for b in skin_blobs(skin, cfg.skin.min_blob_area_px)
                               if b.area <= largest)
             secs["skin"] += time.perf_counter() - t3
-            views.append(CameraView(cam, silhouette, raw, contour, dfield, blobs, True))
+            views.append(CameraView(cam, silhouette, raw, contour, dfield, blobs, True, "",
+                                    looks_static, unsure))
         return FrameObservation(int(frame), tuple(views), secs)

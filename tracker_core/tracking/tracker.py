@@ -123,11 +123,13 @@ class TrackState:
     fps : float
         Frame rate, frames per second (turns frame-to-frame motion into speed).
     anchor : mapping of str to ndarray (H, W) bool, or None
-        Camera -> projection of the first tracked frame's fitted poses; None until a frame
-        has been tracked. :func:`expected_masks` keeps it: a static pixel (static clutter,
-        :mod:`~tracker_core.tracking.observe`) never changes over the recording, so one the
-        model covered on that frame is the person's on every frame (feet planted for the
-        whole clip), however far the model strays later.
+        Camera -> the static pixels (static clutter, :mod:`~tracker_core.tracking.observe`)
+        that showed their usual look inside the first tracked frame's fitted model; None
+        until a frame has been tracked. :func:`expected_masks` hands it to the observer:
+        such a pixel is the person's whenever it shows that look again (feet planted for
+        the whole clip, a person who keeps still), however far the model strays later;
+        every other static pixel showing it is clutter (the chair behind the first frame's
+        legs too).
     """
 
     skeleton: Skeleton
@@ -206,19 +208,16 @@ def predicted_poses(state: TrackState, config: TrackerConfig) -> tuple[Pose, ...
 
 def expected_masks(state: TrackState, cameras: Sequence[Camera],
                    config: TrackerConfig) -> dict[str, np.ndarray]:
-    """Camera name -> projection of the predicted model(s), (H, W) bool.
+    """Camera name -> where the tracked people's static pixels are known to be, (H, W) bool.
 
-    The observer keeps static clutter inside these masks
-    (:func:`~tracker_core.tracking.observe.remove_static_clutter`), and inside the state's
-    ``anchor`` (the first tracked frame's model), which they include.
+    The observer keeps the static-clutter pixels inside these masks (the ``keep_masks`` of
+    :meth:`~tracker_core.tracking.observe.Observer.observe`): the state's ``anchor`` once a
+    frame has been tracked; before that (the frame after the initialisation), the
+    projection of the predicted model(s).
     """
-    poses = predicted_poses(state, config)
-    masks = anchor_masks(state.skeleton, state.bodies, poses, cameras)
-    anchor = state.anchor or {}
-    for name, mask in masks.items():
-        if name in anchor and anchor[name].shape == mask.shape:
-            mask |= anchor[name]
-    return masks
+    if state.anchor is not None:
+        return {c.name: state.anchor[c.name] for c in cameras if c.name in state.anchor}
+    return anchor_masks(state.skeleton, state.bodies, predicted_poses(state, config), cameras)
 
 
 def anchor_masks(skeleton: Skeleton, bodies: Sequence[BodyModel], poses: Sequence[Pose],
@@ -367,6 +366,11 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
     anchor = state.anchor
     if anchor is None:
         anchor = anchor_masks(skeleton, state.bodies, poses, [v.camera for v in observation.views])
+        for view in observation.views:
+            # Only static pixels that showed their usual look under the model are the
+            # person's for good; the chair behind the first frame's legs is not.
+            if view.looks_static is not None and view.name in anchor:
+                anchor[view.name] &= view.looks_static
     new = replace(state, poses=poses, previous=state.poses if consecutive else None,
                   residuals=history, frame=observation.frame, fitted=False, anchor=anchor)
     return new, result

@@ -167,3 +167,22 @@ def test_lookup_in_dilated_masks_reads_the_crops_of_the_whole_image_dilation():
         for radius in (0.0, 0.5, 3.0, 4.2):
             np.testing.assert_array_equal(_lookup_dilated(masks, points, radius),
                                           _lookup(_dilated(masks, radius), points))
+
+
+def test_points_where_the_field_has_no_gradient_take_no_force():
+    # An unsure region (static clutter that may hide the person) is handed to the fit as a
+    # field without gradient there: the points on it are dropped, the others untouched.
+    cam, field = disc_setup()
+    unsure = np.zeros(field.shape, bool)
+    unsure[:, 100:] = True                                   # the disc's right-hand side
+    cut = field.without_gradient(unsure)
+    np.testing.assert_array_equal(cut.T, field.T)
+    assert not cut.Tx[unsure].any() and not cut.Ty[unsure].any()
+    np.testing.assert_array_equal(cut.Tx[~unsure], field.Tx[~unsure])
+    p = np.array([[80.0 + 40.0, 60.0], [80.0 - 40.0, 60.0]])  # in it, and well clear of it
+    f = contour_forces(cam, cut, fake_contour(cam, p))
+    assert f.kept.tolist() == [False, True]
+    np.testing.assert_array_equal(f.forces_2d[0], 0.0)
+    np.testing.assert_allclose(f.forces_2d[1], [10.0, 0.0], atol=0.6)   # (R - r) x radial
+    with pytest.raises(InputError, match="like T"):
+        field.without_gradient(np.zeros((3, 3), bool))

@@ -55,6 +55,25 @@ def test_static_clutter_is_what_is_always_foreground_and_never_changes():
     np.testing.assert_array_equal(learnt.appearance[5, 5], plate[5, 5])
 
 
+def test_a_chair_sat_in_front_of_for_a_while_is_still_learnt_with_its_own_look():
+    rng = np.random.default_rng(2)
+    plate = frame(None, chair=False)
+    # The person stands in front of the chair in 4 of 10 frames, elsewhere in the others.
+    xs = [5, 15, 25, 60, 60, 60, 60, 35, 45, 10]
+    images = [frame(x, rng=rng) for x in xs]
+    seg = PlateSegmenter(plate)
+    learnt = learn_static_clutter([seg(im) for im in images], images, plate, ClutterConfig())
+    assert learnt.mask[32:53, 62:68].all()                    # usual look: the chair's
+    np.testing.assert_allclose(learnt.appearance[40, 65], CHAIR, atol=4)
+    assert not learnt.still[32:53, 62:68].any()               # but it changed
+    assert not learnt.mask[:, :50].any()
+    # Covered in more than half the frames: no usual look to learn.
+    images = [frame(x, rng=rng) for x in [60] * 6 + [5, 15, 25, 35]]
+    learnt = learn_static_clutter([seg(im) for im in images], images, plate,
+                                  ClutterConfig(min_mode_fraction=0.7))
+    assert not learnt.mask[32:53, 62:68].any()
+
+
 def test_person_region_of_a_moving_and_of_a_still_person():
     sil = np.zeros((H, W), bool)
     sil[10:55, 20:30] = True            # the person
@@ -129,6 +148,38 @@ def test_observer_turns_clutter_into_background_but_keeps_a_person_in_front_of_i
     # cam02 has no clutter model: its silhouette is the plain plate subtraction.
     view2 = observer.observe(2, [frame(10), frame(10)]).views[1]
     assert view2.silhouette[40, 65] and view2.raw_silhouette is view2.silhouette
+
+
+def test_known_static_pixels_stay_and_the_rest_of_the_clutter_is_unsure():
+    rig = small_rig()
+    rng = np.random.default_rng(3)
+    plate = frame(None, chair=False)
+    images = [frame(5 + 4 * k, rng=rng) for k in range(10)]
+    seg = PlateSegmenter(plate)
+    learnt = learn_static_clutter([seg(im) for im in images], images, plate, ClutterConfig())
+    config = TrackerConfig()
+    observer = Observer(rig, config, {n: PlateSegmenter(plate) for n in rig.names},
+                        clutter={"cam01": learnt})
+    # The track knows the chair's top rows are the person's (say, a foot planted there);
+    # the model itself is far away, at the person's bar.
+    known = np.zeros((H, W), bool)
+    known[30:38, 60:70] = True
+    view = observer.observe(0, [frame(10), frame(10)], keep_masks={"cam01": known}).views[0]
+    assert view.silhouette[33, 65]                  # known: the person's
+    assert not view.silhouette[45, 65]              # the chair's look elsewhere: background
+    assert view.silhouette[30, 15]                  # the moving person: foreground
+    # ... and the view is unsure there: the chair's rows outside the known ones, grown by
+    # unsure_margin_px, where the field has no gradient.
+    m = config.clutter.unsure_margin_px
+    assert view.unsure[45, 65] and view.unsure[45, 70 + m - 1] and not view.unsure[45, 70 + m + 1]
+    assert not view.unsure[:, :55].any()
+    assert not view.field.Tx[view.unsure].any() and not view.field.Ty[view.unsure].any()
+    assert view.field.Tx[~view.unsure].any()
+    # The person in front of the chair differs from its look: foreground, and not unsure.
+    view = observer.observe(1, [frame(58), frame(58)], keep_masks={"cam01": known}).views[0]
+    assert view.silhouette[45, 62] and not view.unsure[45, 63]
+    # A camera without clutter is never unsure.
+    assert observer.observe(2, [frame(10), frame(10)], keep_masks={}).views[1].unsure is None
 
 
 def test_observer_for_recording_and_unknown_cameras(tiny_recording):

@@ -124,24 +124,33 @@ def test_the_first_tracked_frame_anchors_the_expected_masks(scene):
     cameras = [rec.rig[n] for n in observer.camera_names]
     start = initial_state(SK, (body,), truth[0], fps=rec.fps)
     assert start.anchor is None
-    state, first = track_step(start, observer.observe(0, rec.frames.frame(0)), config)
-    # The anchor is the model on that frame: the projection of its fitted poses.
-    kin = forward_kinematics(SK, body.dims, first.poses[0])
+    # Before any frame is tracked, the expected masks are the predicted model's projection.
+    before = expected_masks(start, cameras, config)
+    kin0 = forward_kinematics(SK, body.dims, truth[0][0])
     for cam in cameras:
+        np.testing.assert_array_equal(before[cam.name], model_silhouette(cam, [body.mesh], [kin0]))
+    obs0 = observer.observe(0, rec.frames.frame(0))
+    state, first = track_step(start, obs0, config)
+    # The anchor is the model on that frame (the projection of its fitted poses), cut to the
+    # static pixels that showed their usual look there, in cameras with static clutter.
+    kin = forward_kinematics(SK, body.dims, first.poses[0])
+    for cam, view in zip(cameras, obs0.views):
         expected = model_silhouette(cam, [body.mesh], [kin])
+        if view.looks_static is not None:
+            expected &= view.looks_static
         np.testing.assert_array_equal(state.anchor[cam.name], expected)
     # It stays as it was over the following frames (however the model moves) ...
     state2, _ = track_step(state, observer.observe(1, rec.frames.frame(1)), config)
     assert state2.anchor is state.anchor
-    # ... and the expected masks keep it: a person moved 1.5 m away still keeps its pixels.
+    # ... and the expected masks are the anchor alone: a model moved 1.5 m away claims none
+    # of the pixels it now covers.
     away = replace(state2, poses=(first.poses[0].with_root(
         position=first.poses[0].root_position + np.array([1.5, 0.0, 0.0])),), previous=None)
     masks = expected_masks(away, cameras, config)
     for cam in cameras:
-        assert (masks[cam.name] >= state.anchor[cam.name]).all()
+        np.testing.assert_array_equal(masks[cam.name], state.anchor[cam.name])
         moved = anchor_masks(SK, (body,), away.poses, [cam])[cam.name]
-        np.testing.assert_array_equal(masks[cam.name], moved | state.anchor[cam.name])
-        assert (moved & ~state.anchor[cam.name]).any()
+        assert (moved & ~masks[cam.name]).any()
 
 
 def test_a_camera_that_sees_nobody_is_left_out_of_that_frame_only(scene):
