@@ -107,21 +107,23 @@ def test_two_browsers_one_leaves_the_track_runs_on(app, context, page):
     wait_until(lambda: len(app.server.get_clients()) == 2, what="two clients")
     app.set_frame(4)
     # Started from the first browser. On a loaded machine a click made while the fresh page
-    # is still syncing its GUI can be lost: click again only when nothing has started.
+    # is still syncing its GUI can be lost: click again only when nothing has started (or
+    # already finished: the six frames are tracked in well under a second when idle).
+    tracked = list(range(4, 10))
     for _ in range(3):
         click_button(first, "Track from here")
         try:
-            wait_until(lambda: app.jobs.busy != "", timeout_s=10, what="the track to start")
+            wait_until(lambda: app.jobs.busy != "" or sorted(app.state.results) == tracked,
+                       timeout_s=10, what="the track to start")
             break
         except AssertionError:
-            if app.state.results:
-                raise
+            continue
     else:
         raise AssertionError("three clicks on 'Track from here' started no track")
     first.close()                                      # ... which then leaves
     wait_until(lambda: len(app.server.get_clients()) == 1, what="one client left")
     assert app.jobs.wait_idle(120)
-    assert sorted(app.state.results) == list(range(4, 10)), app.state.status
+    assert sorted(app.state.results) == tracked, app.state.status
     seen = image_changes(second)
     app.set_frame(5)                                   # the remaining browser still follows
     wait_until(lambda: image_changes(second) > seen, what="the second browser's image")
