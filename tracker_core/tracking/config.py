@@ -367,6 +367,18 @@ class DivergenceConfig:
         Accepted frames needed before the residual test applies.
     floor_z_m : float
         Lost when any marker is below this height, metres (a limb through the floor).
+    redetect_factor : float
+        A slower failure: when the median residual of the last ``min_history_frames``
+        frames exceeds this factor times the track's baseline (the median of its first
+        ``window_frames`` residuals after each start), every person is found afresh
+        (:func:`~tracker_core.tracking.initialise.initialise`, every facing and posture)
+        and the fresh poses replace the track's when they match the silhouettes clearly
+        better; 0 disables it, unitless (beyond the paper).
+    redetect_every_frames : int
+        Frames between two such searches while the residual stays high.
+    redetect_gain : float
+        The fresh poses replace the track's when their :func:`symmetric_score` (summed
+        over the persons) is below this fraction of the track's, in (0, 1].
     """
 
     enabled: bool = True
@@ -375,6 +387,9 @@ class DivergenceConfig:
     window_frames: int = 15
     min_history_frames: int = 5
     floor_z_m: float = -0.05
+    redetect_factor: float = 1.6
+    redetect_every_frames: int = 15
+    redetect_gain: float = 0.7
 
     def __post_init__(self) -> None:
         s = "DivergenceConfig"
@@ -382,11 +397,16 @@ class DivergenceConfig:
                "residual_jump_factor", self.residual_jump_factor, "a number > 1")
         _check(s, _is_number(self.min_residual_px) and self.min_residual_px >= 0,
                "min_residual_px", self.min_residual_px, ">= 0")
-        for name in ("window_frames", "min_history_frames"):
+        for name in ("window_frames", "min_history_frames", "redetect_every_frames"):
             value = getattr(self, name)
             _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= 1,
                    name, value, "an integer >= 1")
         _check(s, _is_number(self.floor_z_m), "floor_z_m", self.floor_z_m, "a height in metres")
+        _check(s, _is_number(self.redetect_factor)
+               and (self.redetect_factor == 0 or self.redetect_factor > 1),
+               "redetect_factor", self.redetect_factor, "0 (off) or a number > 1")
+        _check(s, _is_number(self.redetect_gain) and 0 < self.redetect_gain <= 1,
+               "redetect_gain", self.redetect_gain, "in (0, 1]")
 
 
 @dataclass(frozen=True)

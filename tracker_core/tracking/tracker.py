@@ -16,6 +16,13 @@
    is legitimately higher now is not re-initialised every frame.
 5. Otherwise, when the model leaves part of a silhouette unexplained (an arm raised faster
    than the fit followed), **search arm postures** (:mod:`~tracker_core.tracking.recover`).
+6. A slow failure does not jump: when the recent residuals stay above
+   ``DivergenceConfig.redetect_factor`` times the track's baseline (its first residuals
+   after each start), **search afresh** (:func:`redetect`: every facing and posture, at most
+   every ``redetect_every_frames``) and take the fresh poses when they match the silhouettes
+   clearly better. A person initialised facing backwards while standing is turned round
+   once they sit down (``fieldtrack bench accuracy``, the sitting clip's first variant:
+   310 mm before, 80 mm with it).
 
 :class:`Tracker` is the thin stateful wrapper the command line and the workbench use; a test
 runs both side by side and checks they agree.
@@ -38,7 +45,7 @@ from tracker_core.geometry.camera import Camera
 from tracker_core.geometry.rotation import matrix_from_rotvec, rotvec_from_matrix
 from tracker_core.tracking.config import DivergenceConfig, PredictionConfig, TrackerConfig
 from tracker_core.tracking.girths import body_model, calibrate_girths
-from tracker_core.tracking.initialise import initialise, model_dimensions
+from tracker_core.tracking.initialise import initialise, model_dimensions, symmetric_score
 from tracker_core.tracking.locate import locate_people
 from tracker_core.tracking.observe import FrameObservation, Observer
 from tracker_core.tracking.recover import recover_limbs
@@ -51,6 +58,7 @@ __all__ = [
     "divergence_reason",
     "anchor_masks",
     "expected_masks",
+    "redetect",
     "predicted_poses",
     "initial_state",
     "predict_pose",
@@ -130,6 +138,11 @@ class TrackState:
         the whole clip, a person who keeps still), however far the model strays later;
         every other static pixel showing it is clutter (the chair behind the first frame's
         legs too).
+    baseline_px : float
+        Median residual of the first ``DivergenceConfig.window_frames`` accepted frames
+        since the track (re)started, px; NaN until then.
+    last_redetect : int
+        Frame of the last search of :func:`redetect` (a large negative number: none yet).
     """
 
     skeleton: Skeleton
@@ -141,6 +154,8 @@ class TrackState:
     fitted: bool = False
     fps: float = 30.0
     anchor: Mapping[str, np.ndarray] | None = None
+    baseline_px: float = math.nan
+    last_redetect: int = -(10 ** 9)
 
     @property
     def n_persons(self) -> int:
@@ -350,7 +365,7 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
         result = FrameResult(observation.frame, poses, iterations, residual, per_camera,
                              names, True, f"re-initialised: {reason}", seconds, records)
         new = replace(state, poses=poses, previous=None, residuals=(), frame=observation.frame,
-                      fitted=False)
+                      fitted=False, baseline_px=math.nan)
         return new, result
     t1 = time.perf_counter()
     recovered, event = recover_limbs(skeleton, state.bodies, poses, observation, config)
@@ -359,7 +374,28 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
         residual, per_camera = _measure(state, observation, poses, config)
         iterations += config.recovery.refit_iterations
     seconds["fit"] += time.perf_counter() - t1
-    history = (*state.residuals, residual)[-config.divergence.window_frames:]
+    dc = config.divergence
+    history = (*state.residuals, residual)[-dc.window_frames:]
+    baseline, last_redetect = state.baseline_px, state.last_redetect
+    if math.isnan(baseline) and len(history) == dc.window_frames:
+        baseline = float(np.median(history))
+    recent = history[-dc.min_history_frames:]
+    if (dc.enabled and dc.redetect_factor > 0 and math.isfinite(baseline)
+            and len(recent) == dc.min_history_frames
+            and float(np.median(recent)) > dc.redetect_factor * baseline
+            and observation.frame - last_redetect >= dc.redetect_every_frames):
+        t1 = time.perf_counter()
+        last_redetect = observation.frame
+        fresh = redetect(state, observation, poses, residual, config)
+        seconds["init"] += time.perf_counter() - t1
+        if fresh is not None:
+            init, ours, theirs = fresh
+            poses = init.poses
+            residual, per_camera = _measure(state, observation, poses, config)
+            iterations += init.iterations
+            event = (f"re-detected: the track matched the silhouettes {ours:.1f} px, a fresh "
+                     f"search {theirs:.1f} px")
+            history, baseline = (residual,), math.nan
     result = FrameResult(observation.frame, poses, iterations, residual, per_camera, names,
                          False, event, seconds, records)
     consecutive = state.frame >= 0 and state.frame == observation.frame - 1
@@ -371,9 +407,43 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
             # person's for good; the chair behind the first frame's legs is not.
             if view.looks_static is not None and view.name in anchor:
                 anchor[view.name] &= view.looks_static
-    new = replace(state, poses=poses, previous=state.poses if consecutive else None,
-                  residuals=history, frame=observation.frame, fitted=False, anchor=anchor)
+    redetected = event.startswith("re-detected")
+    new = replace(state, poses=poses,
+                  previous=state.poses if consecutive and not redetected else None,
+                  residuals=history, frame=observation.frame, fitted=False, anchor=anchor,
+                  baseline_px=baseline, last_redetect=last_redetect)
     return new, result
+
+
+def redetect(state: TrackState, observation: FrameObservation, poses: Sequence[Pose],
+             residual_px: float, config: TrackerConfig):
+    """Find every person afresh and say whether that beats the track (pure).
+
+    The search is the initialisation's (:func:`~tracker_core.tracking.initialise.initialise`)
+    with the track's models and positions but no direction of travel, so every facing and
+    posture is tried: a person initialised facing backwards (a silhouette hardly tells front
+    from back until they sit down) is turned round once the silhouettes can tell.
+
+    Returns
+    -------
+    (InitResult, float, float) or None
+        The fresh result with the track's and its :func:`symmetric_score` (summed over the
+        persons, px) when the fresh one is below ``DivergenceConfig.redetect_gain`` times
+        the track's; None otherwise.
+    """
+    views = observation.used_views
+    init = initialise(state.skeleton, observation, state.n_persons, config, bodies=state.bodies,
+                      hints=[p.root_position for p in poses])
+    md = config.fit.max_distance_px
+
+    def score(candidate: Sequence[Pose], forward: float) -> float:
+        return sum(symmetric_score(state.skeleton, b, p, views, forward, max_distance_px=md)
+                   for b, p in zip(state.bodies, candidate))
+
+    ours, theirs = score(poses, residual_px), score(init.poses, init.residual_px)
+    if math.isfinite(theirs) and theirs < config.divergence.redetect_gain * ours:
+        return init, ours, theirs
+    return None
 
 
 def _measure(state: TrackState, observation: FrameObservation, poses: Sequence[Pose],

@@ -10,6 +10,7 @@ from tracker_core.errors import InputError
 from tracker_core.field import FieldConfig
 from tracker_core.fitting import FitConfig, GroupGains
 from tracker_core.tracking import (
+    ClutterConfig,
     DivergenceConfig,
     ObserveConfig,
     TrackerConfig,
@@ -105,6 +106,12 @@ def test_unreadable_and_invalid_files_are_clear_errors(tmp_path):
     lambda: ObserveConfig(plateless="mog"),
     lambda: DivergenceConfig(residual_jump_factor=1.0),
     lambda: DivergenceConfig(window_frames=0),
+    lambda: DivergenceConfig(redetect_factor=0.9),
+    lambda: DivergenceConfig(redetect_gain=0.0),
+    lambda: DivergenceConfig(redetect_every_frames=0),
+    lambda: ClutterConfig(min_mode_fraction=0.0),
+    lambda: ClutterConfig(mode_width_levels=0.0),
+    lambda: ClutterConfig(unsure_margin_px=-1),
 ])
 def test_pipeline_configs_validate_their_values(make):
     with pytest.raises(InputError):

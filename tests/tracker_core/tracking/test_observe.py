@@ -125,16 +125,21 @@ def test_observer_leaves_out_an_empty_camera_and_times_every_stage():
         observer.observe(0, [plate])
 
 
-def test_observer_turns_clutter_into_background_but_keeps_a_person_in_front_of_it():
-    rig = small_rig()
-    rng = np.random.default_rng(1)
+def clutter_observer(config: TrackerConfig, *, seed: int) -> Observer:
+    """Two cameras of the room; cam01 has learnt the chair from a person walking past it."""
+    rng = np.random.default_rng(seed)
     plate = frame(None, chair=False)
     images = [frame(5 + 4 * k, rng=rng) for k in range(10)]
     seg = PlateSegmenter(plate)
     learnt = learn_static_clutter([seg(im) for im in images], images, plate, ClutterConfig())
+    rig = small_rig()
+    return Observer(rig, config, {n: PlateSegmenter(plate) for n in rig.names},
+                    clutter={"cam01": learnt})
+
+
+def test_observer_turns_clutter_into_background_but_keeps_a_person_in_front_of_it():
     config = TrackerConfig()
-    observer = Observer(rig, config, {n: PlateSegmenter(plate) for n in rig.names},
-                        clutter={"cam01": learnt})
+    observer = clutter_observer(config, seed=1)
     # The person away from the chair: the chair is dropped, the person stays.
     view = observer.observe(0, [frame(10), frame(10)]).views[0]
     assert view.raw_silhouette[40, 65] and not view.silhouette[40, 65]
@@ -151,15 +156,8 @@ def test_observer_turns_clutter_into_background_but_keeps_a_person_in_front_of_i
 
 
 def test_known_static_pixels_stay_and_the_rest_of_the_clutter_is_unsure():
-    rig = small_rig()
-    rng = np.random.default_rng(3)
-    plate = frame(None, chair=False)
-    images = [frame(5 + 4 * k, rng=rng) for k in range(10)]
-    seg = PlateSegmenter(plate)
-    learnt = learn_static_clutter([seg(im) for im in images], images, plate, ClutterConfig())
     config = TrackerConfig()
-    observer = Observer(rig, config, {n: PlateSegmenter(plate) for n in rig.names},
-                        clutter={"cam01": learnt})
+    observer = clutter_observer(config, seed=3)
     # The track knows the chair's top rows are the person's (say, a foot planted there);
     # the model itself is far away, at the person's bar.
     known = np.zeros((H, W), bool)

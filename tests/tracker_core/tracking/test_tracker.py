@@ -224,3 +224,73 @@ def test_a_fit_that_breaks_down_is_reinitialised(scene, monkeypatch):
     assert result.reinitialised and "broke down" in result.event
     assert np.isfinite(result.residual_px)
     assert np.linalg.norm(result.poses[0].root_position[:2] - truth[2][0].root_position[:2]) < 0.15
+
+
+# ----- re-detection ---------------------------------------------------------------------------
+
+
+def turned(pose: Pose, angle: float) -> Pose:
+    """``pose`` turned by ``angle`` about the vertical through its root."""
+    rot = matrix_about_axis(np.array([0.0, 0.0, 1.0]), angle) @ matrix_from_rotvec(pose.root_rotvec)
+    return pose.with_root(rotvec=rotvec_from_matrix(rot))
+
+
+def heading(pose: Pose) -> float:
+    forward = matrix_from_rotvec(pose.root_rotvec)[:, 0]
+    return math.atan2(forward[1], forward[0])
+
+
+def heading_error(a: Pose, b: Pose) -> float:
+    """Unsigned difference of the two facings, radians in [0, pi]."""
+    return abs((heading(a) - heading(b) + math.pi) % (2 * math.pi) - math.pi)
+
+
+def test_redetection_turns_round_a_track_facing_the_wrong_way_and_keeps_a_good_one(scene):
+    from tracker_core.fitting import measure_residual
+    from tracker_core.tracking import redetect
+
+    rec, config, observer, truth, body = scene
+    obs = observer.observe(3, rec.frames.frame(3))
+    true_pose = truth[3][0]
+    wrong = turned(true_pose, math.pi / 2)           # a quarter turn off: another outline
+    state = initial_state(SK, (body,), (wrong,), fps=rec.fps)
+    res_wrong = measure_residual(SK, (body,), obs.observations(), (wrong,), config.fit)[0]
+    fresh = redetect(state, obs, (wrong,), res_wrong, config)
+    assert fresh is not None
+    init, ours, theirs = fresh
+    assert theirs < config.divergence.redetect_gain * ours
+    # Much nearer the true facing than the track's 90 degrees (at 160x120 with two views the
+    # facing is only good to a few tens of degrees).
+    off = heading_error(init.poses[0], true_pose)
+    assert off < math.radians(60), math.degrees(off)
+    # A track fitted from the true pose: no fresh search does clearly better.
+    from tracker_core.fitting import fit_frame
+    fitted = fit_frame(SK, (body,), obs.observations(), (true_pose,), config.fit)
+    assert redetect(state, obs, fitted.poses, fitted.residual_px, config) is None
+
+
+def test_track_step_searches_afresh_once_the_residual_stays_above_the_baseline(scene):
+    rec, config, observer, truth, body = scene
+    obs = observer.observe(3, rec.frames.frame(3))
+    wrong = turned(truth[3][0], math.pi / 2)
+    # A track whose baseline was far lower than its recent residuals.
+    state = replace(initial_state(SK, (body,), (wrong,), fps=rec.fps), frame=2,
+                    residuals=(5.0,) * 6, baseline_px=0.5)
+    new, result = track_step(state, obs, config)
+    assert result.event.startswith("re-detected") and not result.reinitialised
+    assert new.last_redetect == 3 and math.isnan(new.baseline_px) and new.previous is None
+    assert new.residuals == (result.residual_px,)
+    off = heading_error(result.poses[0], truth[3][0])
+    assert off < math.radians(60), math.degrees(off)
+    # Switched off, or searched too recently: the fit alone.
+    off_cfg = replace(config, divergence=replace(config.divergence, redetect_factor=0.0))
+    _, plain = track_step(state, obs, off_cfg)
+    assert not plain.event.startswith("re-detected")
+    _, recent = track_step(replace(state, last_redetect=0), obs, config)
+    assert not recent.event.startswith("re-detected")
+    # The baseline: the median of the first window of residuals after a start.
+    window = config.divergence.window_frames
+    seeded = replace(state, poses=truth[3], residuals=(1.0,) * (window - 1),
+                     baseline_px=math.nan)
+    after, _ = track_step(seeded, obs, config)
+    assert after.baseline_px == pytest.approx(1.0)
