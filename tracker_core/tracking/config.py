@@ -98,8 +98,11 @@ class ClutterConfig:
     sample_frames : int
         Frames sampled evenly over the recording to learn it.
     min_frames : int
-        Recordings shorter than this are not searched for clutter: over a few frames a
-        person hardly moves, and "never changes" means nothing.
+        Recordings shorter than this are not searched for clutter: over a second or two a
+        person hardly moves (one walking towards a camera covers much the same pixels all
+        along), and "usually looks the same" means nothing. At 30 (the benchmark's 1 s
+        speed clips) the torso of such a walker was learnt as clutter and the track lost a
+        foot (2 cameras: 54 mm against 41 mm without).
     min_foreground_fraction : float
         Fraction of the sampled frames a pixel must be foreground in, in (0, 1].
     max_std : float
@@ -127,7 +130,7 @@ class ClutterConfig:
 
     enabled: bool = True
     sample_frames: int = 40
-    min_frames: int = 30
+    min_frames: int = 90
     min_foreground_fraction: float = 0.95
     max_std: float = 6.0
     min_mode_fraction: float = 0.5
