@@ -40,6 +40,10 @@ def _array(source: str, name: str, value, shape_tail: tuple, dtype) -> np.ndarra
     return arr
 
 
+CLASS_BACKGROUND, CLASS_PERSON, CLASS_CLUTTER, CLASS_UNSURE = 0, 1, 2, 3
+"""Class ids of the logged silhouette image (:meth:`CameraFrameLog.classes`)."""
+
+
 @dataclass(frozen=True, eq=False)
 class CameraFrameLog:
     """One camera's observation products of one frame.
@@ -57,6 +61,11 @@ class CameraFrameLog:
     used : bool
         False: the camera was left out of this frame (``reason`` says why).
     reason : str
+    raw_silhouette : ndarray of shape (H, W) and dtype bool, or None
+        The plate subtraction alone, static clutter and all (None: the same as
+        ``silhouette``).
+    unsure : ndarray of shape (H, W) and dtype bool, or None
+        Where the fit took no force (the view could not tell clutter from the person).
     """
 
     name: str
@@ -66,6 +75,23 @@ class CameraFrameLog:
     field: np.ndarray | None = None
     used: bool = True
     reason: str = ""
+    raw_silhouette: np.ndarray | None = None
+    unsure: np.ndarray | None = None
+
+    def classes(self) -> np.ndarray | None:
+        """The silhouette as a class image, (H, W) uint8: :data:`CLASS_BACKGROUND`,
+        :data:`CLASS_PERSON`, :data:`CLASS_CLUTTER` (foreground against the plate, taken out
+        as static clutter) and :data:`CLASS_UNSURE` (outside the silhouette, no force);
+        None without a silhouette."""
+        if self.silhouette is None:
+            return None
+        sil = np.asarray(self.silhouette, bool)
+        out = np.where(sil, CLASS_PERSON, CLASS_BACKGROUND).astype(np.uint8)
+        if self.raw_silhouette is not None:
+            out[np.asarray(self.raw_silhouette, bool) & ~sil] = CLASS_CLUTTER
+        if self.unsure is not None:
+            out[np.asarray(self.unsure, bool) & ~sil] = CLASS_UNSURE
+        return out
 
     def __post_init__(self) -> None:
         src = f"camera {self.name!r}"
@@ -73,7 +99,7 @@ class CameraFrameLog:
             img = np.asarray(self.image)
             if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
                 raise InputError(src, "image", f"shape {img.shape} {img.dtype}", "(H, W, 3) uint8 RGB")
-        for name in ("silhouette", "field"):
+        for name in ("silhouette", "field", "raw_silhouette", "unsure"):
             a = getattr(self, name)
             if a is not None and np.ndim(a) != 2:
                 raise InputError(src, name, f"shape {np.shape(a)}", "(H, W)")
@@ -192,7 +218,10 @@ def camera_frame_log(view, image: np.ndarray | None = None) -> CameraFrameLog:
     """A :class:`CameraFrameLog` of one :class:`~tracker_core.tracking.observe.CameraView`."""
     contour = view.contour.polylines if view.contour is not None else ()
     dfield = view.field.T if view.field is not None else None
-    return CameraFrameLog(view.name, image, view.silhouette, contour, dfield, view.used, view.reason)
+    raw = getattr(view, "raw_silhouette", None)
+    return CameraFrameLog(view.name, image, view.silhouette, contour, dfield, view.used,
+                          view.reason, None if raw is view.silhouette else raw,
+                          getattr(view, "unsure", None))
 
 
 def iteration_log(record, camera_names: Sequence[str]) -> IterationLog:

@@ -10,7 +10,9 @@ the stream goes to a temporary file next to ``path`` while the run goes on and i
 to ``path`` by :meth:`RerunSink.close`, so ``path`` is always a complete recording.
 
 What is heavy is kept small: camera images are JPEG; the silhouette is a uint8 class image
-at 1 / ``mask_downsample`` resolution (the file's LZ4 shrinks it to a few KB); the distance
+(the person; static clutter taken out of the plate subtraction; where the view was unsure and
+the fit took no force: :meth:`~workbench.rerun_frames.CameraFrameLog.classes`) at
+1 / ``mask_downsample`` resolution (the file's LZ4 shrinks it to a few KB); the distance
 field is ``|T|`` at 1 / ``field_downsample`` resolution in 0.1 px steps (uint16); the body
 mesh is static per link, so a pose costs one Transform3D per link (15 x 12 floats) instead
 of the vertices; every ``contour_stride``-th model contour point and the force of every
@@ -46,7 +48,16 @@ from workbench.rerun_blueprint import (
     CameraPaths, PersonPaths, colour_by_T, default_blueprint,
 )
 from workbench.rerun_columns import ColumnBatch
-from workbench.rerun_frames import CameraFrameLog, FrameLog, IterationLog, frame_log
+from workbench.rerun_frames import (
+    CLASS_BACKGROUND,
+    CLASS_CLUTTER,
+    CLASS_PERSON,
+    CLASS_UNSURE,
+    CameraFrameLog,
+    FrameLog,
+    IterationLog,
+    frame_log,
+)
 
 __all__ = ["BONES", "RerunSink"]
 
@@ -221,8 +232,11 @@ class RerunSink:
         self._static_done = True
         s = self._stream
         s.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        s.log("/", rr.AnnotationContext([(0, "background", (0, 0, 0, 0)),
-                                         (1, "person", (255, 140, 0, 110))]), static=True)
+        s.log("/", rr.AnnotationContext([(CLASS_BACKGROUND, "background", (0, 0, 0, 0)),
+                                         (CLASS_PERSON, "person", (255, 140, 0, 110)),
+                                         (CLASS_CLUTTER, "static clutter", (0, 160, 255, 90)),
+                                         (CLASS_UNSURE, "unsure: no force", (255, 0, 200, 110))]),
+              static=True)
         for cam in self.rig:
             p = CameraPaths(cam.name)
             wfc = cam.world_from_camera
@@ -318,9 +332,9 @@ class RerunSink:
                                     [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
             if ok:
                 s.log(p.image, rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
-        if cam.silhouette is not None:
-            mask = _downsample(np.asarray(cam.silhouette, np.uint8), self.mask_downsample,
-                               cv2.INTER_NEAREST)
+        classes = cam.classes()
+        if classes is not None:
+            mask = _downsample(classes, self.mask_downsample, cv2.INTER_NEAREST)
             s.log(p.silhouette, rr.SegmentationImage(mask))
         if not cam.used:  # left out of this frame: its contours and forces would be stale
             for path in (p.contour, p.field, p.model_contour, p.forces):

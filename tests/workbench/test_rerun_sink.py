@@ -410,3 +410,40 @@ def test_rerun_cli_verifies_and_prints_the_file(recording, tmp_path):
     printed = subprocess.run([rerun, "rrd", "print", str(path)], env=env, capture_output=True,
                              text=True, timeout=120)
     assert printed.returncode == 0 and "/cam01/image/contour" in printed.stdout
+
+
+def test_the_silhouette_image_shows_static_clutter_and_the_unsure_region(scene, tmp_path):
+    result, obs, images, records = scene.frames[0]
+    view = obs.views[0]
+    h, w = view.silhouette.shape
+    # A chair beside the person in the plate subtraction, taken out of the silhouette, and
+    # the region round it where the fit took no force.
+    raw = view.silhouette.copy()
+    raw[h - 40:h - 10, 10:40] = True
+    unsure = np.zeros((h, w), bool)
+    unsure[h - 44:h - 6, 6:44] = True
+    cluttered = replace(view, raw_silhouette=raw, unsure=unsure)
+    obs2 = FrameObservation(0, (cluttered, obs.views[1]), obs.seconds)
+    path = tmp_path / "classes.rrd"
+    with RerunSink(path, scene.rig, S, bodies=(scene.body,), mask_downsample=1) as sink:
+        sink.on_frame(result, obs2, images, records=records)
+    rows = read_rrd(path)
+    (_, _, buffer), *_ = temporal(rows, "/cam01/image/silhouette", "SegmentationImage:buffer")
+    logged = np.frombuffer(bytes(buffer[0]), np.uint8).reshape(h, w)
+    np.testing.assert_array_equal(logged[view.silhouette], 1)          # the person
+    np.testing.assert_array_equal(logged[h - 30, 20], 3)               # the chair: unsure
+    np.testing.assert_array_equal(logged[h - 42, 8], 3)                # its margin: unsure
+    assert logged[0, 0] == 0 and logged[h - 30, 60] == 0               # the room
+    # Without the unsure region, the chair is static clutter.
+    plain = replace(view, raw_silhouette=raw, unsure=None)
+    path2 = tmp_path / "clutter.rrd"
+    with RerunSink(path2, scene.rig, S, bodies=(scene.body,), mask_downsample=1) as sink:
+        sink.on_frame(result, FrameObservation(0, (plain, obs.views[1]), obs.seconds), images,
+                      records=records)
+    (_, _, buffer), *_ = temporal(read_rrd(path2), "/cam01/image/silhouette",
+                                  "SegmentationImage:buffer")
+    logged = np.frombuffer(bytes(buffer[0]), np.uint8).reshape(h, w)
+    assert logged[h - 30, 20] == 2 and logged[h - 42, 8] == 0
+    # The classes' names and colours are in the static annotation context.
+    (context,) = [r for r in rows["/"] if r.get("AnnotationContext:context")]
+    assert "unsure" in str(context["AnnotationContext:context"])
