@@ -51,7 +51,8 @@ clutter is not simply cut out:
   points on it take no force (the fit's contour is cut there, not pulled to the cut).
   Keeping whatever the predicted model covered instead made a straying model claim the
   chair and stray further (``fieldtrack bench accuracy --seeds 3``, sitting down and
-  standing up, 4 cameras: 115, 323 and 214 mm before, 60, 310 and 98 mm now).
+  standing up, 4 cameras: 115, 323 and 214 mm before, 60, 310 and 98 mm with this rule
+  alone, before :func:`~tracker_core.tracking.tracker.redetect`).
 """
 
 from __future__ import annotations
@@ -287,7 +288,7 @@ def learn_static_clutter(silhouettes: Sequence[np.ndarray], images: Sequence[np.
     colour_sum = np.zeros((*shape, 3), np.float64)
     for k in range(n):
         colour_sum += np.where(members[k][..., None], stack[k], 0)
-    mean = colour_sum / np.maximum(members.sum(axis=0), 1)[..., None]
+    mean = colour_sum / np.maximum(support, 1)[..., None]
     appearance = np.where(static[..., None], np.clip(np.rint(mean), 0, 255), plate)
     return StaticClutter(static, appearance.astype(np.uint8), still)
 
