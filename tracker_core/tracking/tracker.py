@@ -21,8 +21,8 @@
    after each start), **search afresh** (:func:`redetect`: every facing and posture, at most
    every ``redetect_every_frames``) and take the fresh poses when they match the silhouettes
    clearly better. A person initialised facing backwards while standing is turned round
-   once they sit down (``fieldtrack bench accuracy``, the sitting clip's first variant:
-   310 mm before, 80 mm with it).
+   once they sit down (``fieldtrack bench accuracy``, the sitting clip's first variant on 4
+   cameras: 310 mm before, 124 mm with it, about 80 mm once turned round at frame 33).
 
 :class:`Tracker` is the thin stateful wrapper the command line and the workbench use; a test
 runs both side by side and checks they agree.
@@ -380,6 +380,7 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
     if math.isnan(baseline) and len(history) == dc.window_frames:
         baseline = float(np.median(history))
     recent = history[-dc.min_history_frames:]
+    redetected = False
     if (dc.enabled and dc.redetect_factor > 0 and math.isfinite(baseline)
             and len(recent) == dc.min_history_frames
             and float(np.median(recent)) > dc.redetect_factor * baseline
@@ -395,7 +396,7 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
             iterations += init.iterations
             event = (f"re-detected: the track matched the silhouettes {ours:.1f} px, a fresh "
                      f"search {theirs:.1f} px")
-            history, baseline = (residual,), math.nan
+            history, baseline, redetected = (residual,), math.nan, True
     result = FrameResult(observation.frame, poses, iterations, residual, per_camera, names,
                          False, event, seconds, records)
     consecutive = state.frame >= 0 and state.frame == observation.frame - 1
@@ -407,7 +408,6 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
             # person's for good; the chair behind the first frame's legs is not.
             if view.looks_static is not None and view.name in anchor:
                 anchor[view.name] &= view.looks_static
-    redetected = event.startswith("re-detected")
     new = replace(state, poses=poses,
                   previous=state.poses if consecutive and not redetected else None,
                   residuals=history, frame=observation.frame, fitted=False, anchor=anchor,
@@ -429,11 +429,14 @@ def redetect(state: TrackState, observation: FrameObservation, poses: Sequence[P
     (InitResult, float, float) or None
         The fresh result with the track's and its :func:`symmetric_score` (summed over the
         persons, px) when the fresh one is below ``DivergenceConfig.redetect_gain`` times
-        the track's; None otherwise.
+        the track's; None otherwise (also when the search finds nobody).
     """
     views = observation.used_views
-    init = initialise(state.skeleton, observation, state.n_persons, config, bodies=state.bodies,
-                      hints=[p.root_position for p in poses])
+    try:
+        init = initialise(state.skeleton, observation, state.n_persons, config,
+                          bodies=state.bodies, hints=[p.root_position for p in poses])
+    except InputError:  # nobody to be found in this frame's silhouettes: keep the track
+        return None
     md = config.fit.max_distance_px
 
     def score(candidate: Sequence[Pose], forward: float) -> float:
