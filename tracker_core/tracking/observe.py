@@ -86,6 +86,7 @@ __all__ = [
     "CameraView",
     "FrameObservation",
     "Observer",
+    "ClutterLookTest",
     "StaticClutter",
     "clutter_zone",
     "learn_static_clutter",
@@ -358,6 +359,43 @@ def clutter_zone(static: np.ndarray, keep: np.ndarray, margin_px: int) -> np.nda
     return static & ~near
 
 
+class ClutterLookTest:
+    """The plate test against static clutter's usual look, on the box round its mask only.
+
+    It is read only on ``clutter.mask``, so it runs on that mask's bounding box, grown by
+    the median filter's radius plus one pixel: inside the mask every pixel sees the same
+    neighbourhood as in the whole image, and the result there is the whole-image test's,
+    bit for bit. Outside the box it is False.
+
+    Parameters
+    ----------
+    clutter : StaticClutter
+    config : SegmentationConfig
+    """
+
+    def __init__(self, clutter: StaticClutter, config) -> None:
+        h, w = clutter.mask.shape
+        self.shape = (h, w)
+        ys, xs = np.nonzero(clutter.mask)
+        if ys.size == 0:
+            self.box, self._segmenter = None, None
+            return
+        pad = config.median_px // 2 + 1
+        self.box = (max(int(ys.min()) - pad, 0), min(int(ys.max()) + pad + 1, h),
+                    max(int(xs.min()) - pad, 0), min(int(xs.max()) + pad + 1, w))
+        y0, y1, x0, x1 = self.box
+        self._segmenter = PlateSegmenter(np.ascontiguousarray(clutter.appearance[y0:y1, x0:x1]),
+                                         config)
+
+    def raw(self, image: np.ndarray) -> np.ndarray:
+        """Differs from the clutter's look, (H, W) bool (``PlateSegmenter.raw`` in the box)."""
+        out = np.zeros(self.shape, bool)
+        if self.box is not None:
+            y0, y1, x0, x1 = self.box
+            out[y0:y1, x0:x1] = self._segmenter.raw(np.ascontiguousarray(image[y0:y1, x0:x1]))
+        return out
+
+
 # ----- the observer ------------------------------------------------------------------------
 
 Segmenter = Callable[[np.ndarray], np.ndarray]
@@ -399,8 +437,8 @@ class Observer:
             if not isinstance(self.segmenters.get(name), PlateSegmenter):
                 raise InputError("Observer", f"clutter.{name}", "camera without a plate segmenter",
                                  "static clutter only for plate cameras")
-        self._clutter_segmenters = {n: PlateSegmenter(c.appearance, config.segmentation)
-                                    for n, c in self.clutter.items()}
+        self._clutter_tests = {n: ClutterLookTest(c, config.segmentation)
+                               for n, c in self.clutter.items()}
         self.background_kinds = dict(background_kinds or {})
         self.camera_names = tuple(n for n in rig.names if n in self.segmenters)
 
@@ -516,7 +554,7 @@ class Observer:
                 against_plate = seg.raw(image)
                 raw = clean_mask(against_plate, cfg.segmentation)
                 known = None if keep_masks is None else keep_masks.get(name)
-                against_clutter = self._clutter_segmenters[name].raw(image)
+                against_clutter = self._clutter_tests[name].raw(image)
                 looks_static = clutter.mask & against_plate & ~against_clutter
                 if known is None:
                     # No model yet: static pixels away from the silhouette's moving part

@@ -220,3 +220,32 @@ def test_sample_indices():
     np.testing.assert_array_equal(sample_indices(0, 3, 10), [0, 1, 2])
     with pytest.raises(InputError):
         sample_indices(5, 5, 3)
+
+
+def test_the_clutter_look_test_runs_on_the_mask_box_with_the_whole_image_result():
+    from tracker_core.segmentation import SegmentationConfig
+    from tracker_core.tracking import StaticClutter
+    from tracker_core.tracking.observe import ClutterLookTest
+
+    rng = np.random.default_rng(5)
+    look = rng.integers(0, 256, (H, W, 3), dtype=np.uint8)
+    image = np.where(rng.random((H, W, 1)) < 0.5, look, rng.integers(0, 256, (H, W, 3)))
+    image = np.clip(image + rng.normal(0, 6, image.shape), 0, 255).astype(np.uint8)
+    mask = np.zeros((H, W), bool)
+    mask[20:30, 30:41] = True      # inside the image
+    mask[50:, 70:] = True          # touching two image borders
+    clutter = StaticClutter(mask, look, mask.copy())
+    for median_px in (0, 3, 5):
+        config = SegmentationConfig(median_px=median_px)
+        test = ClutterLookTest(clutter, config)
+        whole = PlateSegmenter(look, config).raw(image)
+        got = test.raw(image)
+        np.testing.assert_array_equal(got[mask], whole[mask])
+        y0, y1, x0, x1 = test.box
+        assert (y0, x1, y1) == (20 - median_px // 2 - 1, W, H)
+        outside = np.ones((H, W), bool)
+        outside[y0:y1, x0:x1] = False
+        assert not got[outside].any()
+    empty = ClutterLookTest(StaticClutter(np.zeros((H, W), bool), look, np.zeros((H, W), bool)),
+                            SegmentationConfig())
+    assert empty.box is None and not empty.raw(image).any()
