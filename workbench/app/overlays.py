@@ -157,20 +157,41 @@ def colourise_field(T: np.ndarray, *, clip_px: float = 30.0, iso_px: float = 5.0
     return cv2.LUT(grey3, _field_lut(float(clip_px), float(iso_px), float(px_per_value)))
 
 
-def silhouette_view(image: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """The silhouette (white) over the image dimmed to 35 %; same size as ``image``.
+CLUTTER_RGB = (0, 160, 255)
+"""Tint of static clutter taken out of the plate subtraction, in :func:`silhouette_view`."""
+UNSURE_RGB = (255, 0, 200)
+"""Tint of the unsure region (no force from there), in :func:`silhouette_view`."""
 
-    ``mask`` (h, w) bool is resampled (nearest) to the image size when they differ.
-    """
-    _check_rgb(image)
+
+def _mask_like(mask: np.ndarray, shape: tuple[int, int], field: str) -> np.ndarray:
     m = np.asarray(mask, dtype=bool)
     if m.ndim != 2:
-        raise InputError("silhouette_view", "mask", f"shape {m.shape}", "(H, W) bool")
-    h, w = image.shape[:2]
+        raise InputError("silhouette_view", field, f"shape {m.shape}", "(H, W) bool")
+    h, w = shape
     if m.shape != (h, w):
         m = cv2.resize(m.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).view(bool)
+    return m
+
+
+def silhouette_view(image: np.ndarray, mask: np.ndarray, *, clutter: np.ndarray | None = None,
+                    unsure: np.ndarray | None = None) -> np.ndarray:
+    """The silhouette (white) over the image dimmed to 35 %; same size as ``image``.
+
+    ``clutter`` (foreground against the plate but taken out as static clutter) is tinted
+    :data:`CLUTTER_RGB` and ``unsure`` (where the fit takes no force) :data:`UNSURE_RGB`,
+    both outside the silhouette, the unsure tint on top. Masks (h, w) bool are resampled
+    (nearest) to the image size when they differ.
+    """
+    _check_rgb(image)
+    h, w = image.shape[:2]
+    m = _mask_like(mask, (h, w), "mask")
     out = (image.astype(np.float32) * 0.35)
     out[m] += 0.65 * 255.0
+    dimmed = out.copy()
+    for extra, rgb, field in ((clutter, CLUTTER_RGB, "clutter"), (unsure, UNSURE_RGB, "unsure")):
+        if extra is not None:
+            e = _mask_like(extra, (h, w), field) & ~m
+            out[e] = 0.5 * dimmed[e] + 0.5 * np.float32(rgb)
     return np.clip(out, 0, 255).astype(np.uint8)
 
 

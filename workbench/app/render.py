@@ -2,8 +2,9 @@
 
 :func:`compose_camera` stacks, at display resolution,
 
-1. the base: the raw image, the silhouette over the dimmed image, or the distance field as a
-   diverging heat map (:data:`~workbench.app.state.VIEWS`);
+1. the base: the raw image, the silhouette over the dimmed image (static clutter taken out
+   tinted blue, the unsure region where the fit takes no force magenta), or the distance
+   field as a diverging heat map (:data:`~workbench.app.state.VIEWS`);
 2. the image contour (green) when the frame's observation is at hand;
 3. each person's projected model contour (dots in the person's colour) and, in the
    silhouette and field views, the forces on it (yellow arrows, Eq. 3-4);
@@ -103,7 +104,9 @@ class CameraLayers:
 def _base(layers: CameraLayers, mode: str, clip_px: float) -> tuple[np.ndarray, str]:
     img, v = layers.image, layers.view
     if mode == "silhouette" and v is not None:
-        return silhouette_view(img, v.silhouette), "silhouette"
+        raw = v.raw_silhouette
+        return silhouette_view(img, v.silhouette, clutter=None if raw is v.silhouette else raw,
+                               unsure=v.unsure), "silhouette"
     if mode == "field" and v is not None and v.field is not None:
         h, w = img.shape[:2]
         T = resize_field(v.field.T, (w, h))

@@ -76,6 +76,27 @@ def test_silhouette_view_whitens_the_mask_and_dims_the_rest():
     assert silhouette_view(grey(60, 80), mask).shape == (60, 80, 3)  # mask resampled
 
 
+def test_silhouette_view_tints_the_clutter_and_the_unsure_region_outside_the_silhouette():
+    from workbench.app.overlays import CLUTTER_RGB, UNSURE_RGB
+
+    mask = np.zeros((120, 160), bool)
+    mask[40:80, 60:100] = True
+    clutter = np.zeros_like(mask)
+    clutter[90:110, 10:50] = True
+    clutter[50:60, 70:80] = True                    # under the silhouette: stays white
+    unsure = np.zeros_like(mask)
+    unsure[100:115, 30:60] = True                   # overlaps the clutter: drawn on top
+    out = silhouette_view(grey(level=100), mask, clutter=clutter, unsure=unsure)
+    dim = 0.35 * 100
+    np.testing.assert_allclose(out[95, 20], 0.5 * dim + 0.5 * np.array(CLUTTER_RGB), atol=1)
+    np.testing.assert_allclose(out[105, 40], 0.5 * dim + 0.5 * np.array(UNSURE_RGB), atol=1)
+    np.testing.assert_allclose(out[112, 55], 0.5 * dim + 0.5 * np.array(UNSURE_RGB), atol=1)
+    assert out[55, 75].min() >= dim + 0.65 * 255 - 1    # the person
+    assert out[0, 0].max() <= 36                          # the room
+    with pytest.raises(InputError, match="unsure"):
+        silhouette_view(grey(level=100), mask, unsure=np.zeros((3, 3, 3), bool))
+
+
 def test_draw_forces_draws_from_the_point_along_the_force():
     img = np.zeros((100, 100, 3), np.uint8)
     draw_forces(img, [[20.0, 50.0]], [[40.0, 0.0]], DisplayScale(), (255, 255, 0))
