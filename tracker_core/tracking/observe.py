@@ -554,6 +554,10 @@ class Observer:
                 against_plate = seg.raw(image)
                 raw = clean_mask(against_plate, cfg.segmentation)
                 known = None if keep_masks is None else keep_masks.get(name)
+                if known is not None and np.shape(known) != against_plate.shape:
+                    raise InputError("Observer.observe", f"keep_masks.{name}",
+                                     f"shape {np.shape(known)}",
+                                     f"{against_plate.shape} like the camera's images")
                 against_clutter = self._clutter_tests[name].raw(image)
                 looks_static = clutter.mask & against_plate & ~against_clutter
                 if known is None:

@@ -176,6 +176,8 @@ def test_known_static_pixels_stay_and_the_rest_of_the_clutter_is_unsure():
     # The person in front of the chair differs from its look: foreground, and not unsure.
     view = observer.observe(1, [frame(58), frame(58)], keep_masks={"cam01": known}).views[0]
     assert view.silhouette[45, 62] and not view.unsure[45, 63]
+    with pytest.raises(InputError, match="keep_masks.cam01"):
+        observer.observe(3, [frame(10), frame(10)], keep_masks={"cam01": known[:10]})
     # A camera without clutter is never unsure.
     assert observer.observe(2, [frame(10), frame(10)], keep_masks={}).views[1].unsure is None
 
