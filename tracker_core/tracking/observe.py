@@ -274,14 +274,17 @@ def learn_static_clutter(silhouettes: Sequence[np.ndarray], images: Sequence[np.
     n_bins = int(np.ceil(256.0 / bin_levels))
     flat = np.arange(int(np.prod(shape)))
     members = np.ones((n, *shape), bool)
+    # Bin of every 8-bit level, looked up rather than divided (the same integers).
+    lut = np.minimum((np.arange(256) / bin_levels).astype(np.intp), n_bins - 1).astype(np.int16)
     for c in range(3):
-        bins = np.minimum((stack[..., c] / bin_levels).astype(np.intp), n_bins - 1)
+        bins = lut[stack[..., c]]                                        # (n, H, W) int16
         hist = np.zeros((n_bins + 2, flat.size), np.int16)
         for b in bins:
             hist[b.ravel() + 1, flat] += 1
         window = hist[:-2] + hist[1:-1] + hist[2:]
-        centre = np.argmax(window, axis=0).reshape(shape)
-        members &= np.abs(bins - centre[None]) <= 1
+        centre = np.argmax(window, axis=0).reshape(shape).astype(np.int16)
+        low, high = centre - 1, centre + 1
+        members &= (bins >= low) & (bins <= high)
     support = members.sum(axis=0)
     always = count >= config.min_foreground_fraction * n
     static = always & (support >= config.min_mode_fraction * n)
