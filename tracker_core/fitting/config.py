@@ -126,6 +126,13 @@ class FitConfig:
         Levenberg-Marquardt ``lambda`` (Marquardt scaling: ``J^T J + lambda diag(J^T J)``).
     huber_px : float
         Huber threshold of the least-squares residuals, px.
+    backward_weight : float
+        Beyond the paper, least-squares updates only: weight of the image contour's pull on
+        the model outline (:mod:`tracker_core.fitting.backward`) against the model contour's
+        rows; 0 turns it off. With it on, the fit's stopping test and its choice of the best
+        iterate judge ``residual + backward_weight * backward residual`` (both px).
+    backward_stride : int
+        Every this-many-th image contour pixel makes a backward row.
     paper_floor : float
         Paper update: each normaliser is at least this fraction of the parameter's total
         squared point motion (guards parameters the forces barely observe).
@@ -168,6 +175,8 @@ class FitConfig:
     estimate_spine: bool = False
     lm_damping: float = 0.1
     huber_px: float = 3.0
+    backward_weight: float = 0.3
+    backward_stride: int = 2
     paper_floor: float = 0.05
     paper_line_search: bool = True
     min_points: int = 10
@@ -190,14 +199,14 @@ class FitConfig:
         if isinstance(self.max_iterations, bool) or not isinstance(self.max_iterations, int) \
                 or self.max_iterations < 1:
             raise bad("max_iterations", "an integer >= 1")
-        for name in ("min_points", "patience"):
+        for name in ("min_points", "patience", "backward_stride"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise bad(name, "an integer >= 1")
         positive = ("sample_spacing_px", "visibility_offset_px", "max_distance_px", "huber_px",
                     "skin_radius_px", "max_step_rad", "max_step_m")
         non_negative = ("tolerance_px", "person_margin_px", "lm_damping", "paper_floor",
-                        "skin_weight", "skin_visible_factor")
+                        "skin_weight", "skin_visible_factor", "backward_weight")
         for name in positive + non_negative:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -213,6 +222,11 @@ class FitConfig:
         unknown = [g for g in self.active_groups if g not in known]
         if unknown:
             raise bad("active_groups", f"groups among {', '.join(sorted(known))}")
+
+    @property
+    def uses_backward(self) -> bool:
+        """Whether the backward term takes part (a weight > 0 and a least-squares update)."""
+        return self.backward_weight > 0 and self.update != "paper"
 
     @property
     def estimated_groups(self) -> tuple[str, ...]:

@@ -17,6 +17,7 @@ nothing moves.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -31,6 +32,7 @@ from tracker_core.errors import InputError
 from tracker_core.field.distance_field import DistanceField
 from tracker_core.fitting.config import N_ROOT, FitConfig
 from tracker_core.fitting.forces import ContourForces, contour_forces
+from tracker_core.fitting.backward import BackwardMatches, match_backward
 from tracker_core.fitting.least_squares import (
     huber_weights,
     pinhole_gradient_from_pixels_t,
@@ -155,6 +157,9 @@ class CameraRecord:
         Mean ``|T|`` over the kept points (0.0 when there are none).
     n_points : int
         Kept points.
+    backward : BackwardMatches or None
+        The image contour matched to the kept points (``FitConfig.backward_weight`` > 0),
+        else None.
     """
 
     contour: ModelContour
@@ -162,6 +167,7 @@ class CameraRecord:
     skin: tuple[SkinPull, ...]
     residual_px: float
     n_points: int
+    backward: BackwardMatches | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,6 +213,9 @@ class IterationRecord:
     points_per_camera : ndarray of shape (C,), intp (0 for skipped cameras)
     cameras : tuple of (CameraRecord or None), one per observation (None: skipped)
     persons : tuple of PersonStep, one per body
+    objective_px : float
+        What :func:`fit_frame` minimises at ``poses``: ``residual_px``, plus
+        ``backward_weight`` times the mean backward distance when that term is on, px.
     """
 
     poses: tuple[Pose, ...]
@@ -216,6 +225,7 @@ class IterationRecord:
     points_per_camera: np.ndarray
     cameras: tuple[CameraRecord | None, ...]
     persons: tuple[PersonStep, ...]
+    objective_px: float = math.nan
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,8 +315,15 @@ def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
             skin = skin_pulls(skeleton, obs.camera, c, kins, [b.link_centres for b in bodies],
                               contour, forces, obs.blob_centroids, config)
         a = forces.abs_T
+        backward = None
+        if config.uses_backward:
+            targets = contour.pixels - (forces.T + 0.5)[:, None] * forces.gradient
+            backward = match_backward(obs.field, contour.pixels, forces.kept,
+                                      max_distance_px=config.max_distance_px,
+                                      stride=config.backward_stride, model_mask=contour.mask,
+                                      model_targets=targets)
         records.append(CameraRecord(contour, forces, skin,
-                                    float(a.mean()) if a.size else 0.0, int(a.size)))
+                                    float(a.mean()) if a.size else 0.0, int(a.size), backward))
     if with_axes:
         return kins, axes, records
     return kins, records
@@ -318,6 +335,17 @@ def _summary(records: Sequence[CameraRecord | None]) -> tuple[float, np.ndarray,
     total = int(cnt.sum())
     mean = float((res * cnt).sum() / total) if total else 0.0
     return mean, res, cnt
+
+
+def _objective(records: Sequence[CameraRecord | None], residual_px: float,
+               config: FitConfig) -> float:
+    """``residual_px`` plus ``backward_weight`` times the mean backward distance (px)."""
+    if not config.uses_backward:
+        return residual_px
+    d = [r.backward.distance_px for r in records if r is not None and r.backward is not None]
+    total = sum(int(x.size) for x in d)
+    mean = float(sum(float(x.sum()) for x in d) / total) if total else 0.0
+    return residual_px + config.backward_weight * mean
 
 
 def _person_points(records, person: int) -> ForcePoints:
@@ -339,12 +367,32 @@ def _person_points(records, person: int) -> ForcePoints:
     return ForcePoints(x, link, f3, d3, np.ones(len(x)))
 
 
-def _contour_rows(records, observations, person: int, n_persons: int):
+def _backward_rows(rec: CameraRecord, derived: dict, camera, person: int, n_persons: int,
+                   weight: float) -> list[tuple]:
+    """One camera's backward rows of one person (:mod:`tracker_core.fitting.backward`), in
+    the form of :func:`_contour_rows`' parts, scaled by ``sqrt(weight)``; no paper force."""
+    m = rec.backward if n_persons == 1 else rec.backward.for_person(rec.contour.person, person)
+    if not len(m):
+        return []
+    i, c = m.point, rec.contour
+    root = math.sqrt(weight)
+    x_t, px_t = derived["points_t"][:, i], derived["pixels_t"][:, i]
+    direction_t = root * m.direction.T
+    if camera._pinhole:
+        g_t = pinhole_gradient_from_pixels_t(camera, px_t, c.depth[i], direction_t)
+    else:
+        g_t = pinhole_gradient_t(camera, camera.camera_points_t(x_t), direction_t)
+    return [(x_t, c.link[i], root * m.distance_px, g_t, np.zeros((3, len(m))))]
+
+
+def _contour_rows(records, observations, person: int, n_persons: int,
+                  backward_weight: float = 0.0):
     """The kept contour points of one person over all cameras, one quantity per row.
 
     Returns ``points_t`` (3, M) world, ``link`` (M,), ``T`` (M,) px, ``gradient_t`` (3, M)
     (``grad T . dp/dX``, px per metre, the pinhole Jacobian of each point's camera) and
-    ``forces_t`` (3, M) (``f'_i``), camera by camera.
+    ``forces_t`` (3, M) (``f'_i``), camera by camera; with ``backward_weight`` > 0 each
+    camera's backward rows follow its contour rows.
     """
     parts = []
     for rec, obs in zip(records, observations):
@@ -372,6 +420,8 @@ def _contour_rows(records, observations, person: int, n_persons: int):
         else:
             g_t = pinhole_gradient_t(cam, cam.camera_points_t(x_t), grad_t)
         parts.append((x_t, link, T, g_t, f3_t))
+        if rec.backward is not None and len(rec.backward) and backward_weight > 0:
+            parts.extend(_backward_rows(rec, cd, cam, person, n_persons, backward_weight))
     if not parts:
         z3 = np.zeros((3, 0))
         return z3, np.zeros(0, np.intp), np.zeros(0), z3, z3
@@ -388,7 +438,8 @@ def _least_squares_step(skeleton: Skeleton, body: BodyModel, pose: Pose, kin: Ki
     """:func:`~tracker_core.fitting.least_squares.least_squares_increment` of the person's
     contour rows and skin pulls, with the paper's moments of the same forces for the record
     (what ``diagnostics`` carried), from one pass over the points."""
-    x_t, link, T, g_t, f3_t = _contour_rows(records, observations, person, n_persons)
+    x_t, link, T, g_t, f3_t = _contour_rows(records, observations, person, n_persons,
+                                            config.backward_weight if config.uses_backward else 0.0)
     n_links = skeleton.n_links
     extra = np.empty((6, link.shape[0]))
     extra[:3] = f3_t
@@ -470,7 +521,8 @@ def _iteration(skeleton: Skeleton, bodies: tuple, observations: tuple, poses: tu
         new_poses.append(apply_increment(skeleton, pose, inc.dq))
     return IterationRecord(poses=poses, next_poses=tuple(new_poses), residual_px=residual,
                            residual_per_camera=per_cam, points_per_camera=counts,
-                           cameras=tuple(records), persons=tuple(steps))
+                           cameras=tuple(records), persons=tuple(steps),
+                           objective_px=_objective(records, residual, config))
 
 
 def measure_residual(skeleton: Skeleton, bodies: Sequence[BodyModel],
@@ -486,8 +538,15 @@ def measure_residual(skeleton: Skeleton, bodies: Sequence[BodyModel],
     """
     bodies, observations, poses = tuple(bodies), tuple(observations), tuple(poses)
     _check(skeleton, bodies, observations, poses, config)
+    return _measure(skeleton, bodies, observations, poses, config)[:3]
+
+
+def _measure(skeleton: Skeleton, bodies: tuple, observations: tuple, poses: tuple,
+             config: FitConfig) -> tuple[float, np.ndarray, np.ndarray, float]:
+    """:func:`measure_residual` of checked inputs, and the objective (see IterationRecord)."""
     _, records = _observe(skeleton, bodies, observations, poses, config, with_skin=False)
-    return _summary(records)
+    residual, per_cam, counts = _summary(records)
+    return residual, per_cam, counts, _objective(records, residual, config)
 
 
 def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
@@ -519,12 +578,14 @@ def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
     for _ in range(config.max_iterations):
         rec = _iteration(skeleton, bodies, observations, poses, config)
         history.append(rec.residual_px)
-        if best is None or rec.residual_px < best[0] - config.tolerance_px:
+        objective = rec.objective_px
+        if best is None or objective < best[4] - config.tolerance_px:
             stalled = 0
         else:
             stalled += 1
-        if best is None or rec.residual_px < best[0]:
-            best = (rec.residual_px, poses, rec.residual_per_camera, rec.points_per_camera)
+        if best is None or objective < best[4]:
+            best = (rec.residual_px, poses, rec.residual_per_camera, rec.points_per_camera,
+                    objective)
         if stalled >= config.patience:
             converged = True
             break
@@ -532,10 +593,11 @@ def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
             records.append(rec)
         poses = rec.next_poses
     else:
-        residual, per_cam, counts = measure_residual(skeleton, bodies, observations, poses, config)
+        residual, per_cam, counts, objective = _measure(skeleton, bodies, observations, poses,
+                                                        config)
         history.append(residual)
-        if residual < best[0]:
-            best = (residual, poses, per_cam, counts)
+        if objective < best[4]:
+            best = (residual, poses, per_cam, counts, objective)
     # A converged loop evaluated one step it did not keep: it counts (and records) all but that.
     iterations = len(history) - 1
     return FitResult(poses=best[1], iterations=iterations, residual_px=best[0],

@@ -8,7 +8,8 @@
   centroids, a floor occupancy map for several people).
 - :mod:`~tracker_core.tracking.initialise`: the first pose of each person, from a file or from
   the silhouettes (posture and yaw candidates), with :mod:`~tracker_core.tracking.girths`
-  matching the model's girths to the silhouettes.
+  matching the model's girths to the silhouettes, and
+  :mod:`~tracker_core.tracking.proportions` its segment lengths over several frames.
 - :mod:`~tracker_core.tracking.tracker`: :func:`track_step` (pure) and :class:`Tracker`
   (stateful); :class:`RecordingTracker` runs a whole recording.
 - :mod:`~tracker_core.tracking.outputs`: ``joints.trc``, ``poses.json``, ``diagnostics.csv``.
@@ -37,6 +38,13 @@ from tracker_core.tracking.evaluate import (
     match_persons,
     model_silhouette,
     silhouette_iou,
+)
+from tracker_core.tracking.proportions import (
+    LENGTH_GROUPS,
+    LengthCalibration,
+    SampledFrame,
+    calibrate_lengths,
+    scaled_lengths,
 )
 from tracker_core.tracking.girths import GIRTH_GROUPS, body_model, calibrate_girths, girth_offsets
 from tracker_core.tracking.initialise import (
@@ -94,6 +102,7 @@ __all__ = [
     "RecordingTracker", "TrackState", "Tracker", "TrackerConfig", "accuracy_report",
     "body_model", "calibrate_girths", "candidate_poses", "divergence_reason", "anchor_masks", "expected_masks", "redetect",
     "file_body", "state_from_poses", "travel_headings",
+    "LENGTH_GROUPS", "LengthCalibration", "SampledFrame", "calibrate_lengths", "scaled_lengths",
     "initial_state", "initialise", "joint_errors_mm", "learn_static_clutter",
     "load_tracker_config", "locate_people", "marker_tracks", "match_persons", "model_silhouette",
     "posture_pose", "poses_from_file", "predict_pose", "predict_poses", "predicted_poses",

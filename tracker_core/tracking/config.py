@@ -236,6 +236,31 @@ class BodyConfig:
         proportions); 0 keeps the dimensions as they are.
     min_girth_factor, max_girth_factor : float
         Bounds of each group's girth relative to the starting dimensions, unitless.
+    max_torso_girth_ratio : float
+        The torso's breadth factor stays within this ratio of its depth factor, either way
+        (:func:`~tracker_core.tracking.girths.scaled_girths`), unitless.
+    length_frames : int
+        Frames the segment lengths are calibrated on (:mod:`~tracker_core.tracking.proportions`),
+        spread over the first ``length_span_frames`` of a recording, which are tracked once
+        with the starting model and then again with the calibrated one; 0 keeps standard
+        proportions. Only offline (:class:`~tracker_core.tracking.RecordingTracker`), not
+        with ``dimensions_file`` nor with an adaptive background (it cannot see frames twice).
+    length_span_frames : int
+        Frames from the start the sampled frames spread over.
+    length_min_cameras : int
+        Fewest tracked cameras the lengths are calibrated with: with two views 90 degrees
+        apart the silhouettes do not tell the lengths apart (the benchmark's walk on its
+        first two cameras took shanks 1.1 and a torso 0.9 times the actor's, 52 -> 80 mm).
+    length_steps : tuple of float
+        One coordinate-search round per step: each length group tries ``1 +- step`` times
+        its factor, unitless.
+    length_fit_iterations : int
+        Fit iterations per sampled frame when a candidate is scored.
+    length_min_gain : float
+        Least relative fall of the score a change must bring to be taken (the score of
+        lengths the silhouettes do not tell apart wanders by about 1%), unitless.
+    min_length_factor, max_length_factor : float
+        Bounds of each length group's factor against standard proportions, unitless.
     """
 
     dimensions_file: str = ""
@@ -245,6 +270,15 @@ class BodyConfig:
     girth_rounds: int = 3
     min_girth_factor: float = 0.7
     max_girth_factor: float = 1.9
+    max_torso_girth_ratio: float = 1.25
+    length_frames: int = 4
+    length_span_frames: int = 30
+    length_min_cameras: int = 3
+    length_steps: tuple[float, ...] = (0.1, 0.05)
+    length_fit_iterations: int = 6
+    length_min_gain: float = 0.01
+    min_length_factor: float = 0.7
+    max_length_factor: float = 1.5
 
     def __post_init__(self) -> None:
         s = "BodyConfig"
@@ -260,6 +294,24 @@ class BodyConfig:
                and 0 < self.min_girth_factor <= 1 <= self.max_girth_factor,
                "min_girth_factor/max_girth_factor", (self.min_girth_factor, self.max_girth_factor),
                "0 < min <= 1 <= max")
+        _check(s, _is_number(self.max_torso_girth_ratio) and self.max_torso_girth_ratio >= 1,
+               "max_torso_girth_ratio", self.max_torso_girth_ratio, "a ratio >= 1")
+        for name in ("length_frames", "length_span_frames", "length_fit_iterations",
+                     "length_min_cameras"):
+            value = getattr(self, name)
+            _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= 0,
+                   name, value, "an integer >= 0")
+        _check(s, self.length_frames <= max(self.length_span_frames, 1), "length_frames",
+               self.length_frames, f"at most length_span_frames ({self.length_span_frames})")
+        _check(s, isinstance(self.length_steps, tuple)
+               and all(_is_number(v) and 0 < v < 1 for v in self.length_steps),
+               "length_steps", self.length_steps, "a list of steps in (0, 1)")
+        _check(s, _is_number(self.length_min_gain) and 0 <= self.length_min_gain < 1,
+               "length_min_gain", self.length_min_gain, "a fraction in [0, 1)")
+        _check(s, _is_number(self.min_length_factor) and _is_number(self.max_length_factor)
+               and 0 < self.min_length_factor <= 1 <= self.max_length_factor,
+               "min_length_factor/max_length_factor",
+               (self.min_length_factor, self.max_length_factor), "0 < min <= 1 <= max")
 
 
 @dataclass(frozen=True)
@@ -298,6 +350,20 @@ class InitConfig:
     min_component_fraction : float
         Silhouette components smaller than this fraction of the image are ignored when the
         people are located, unitless.
+    alternative_margin : float
+        Beyond the paper: candidates that face more than ``alternative_min_turn_deg`` away
+        from the chosen one and score within this fraction of it are kept as alternatives
+        (``InitResult.alternatives``): one frame's silhouettes hardly tell front from back
+        (the wave's third rendering: 2.30 against 2.31 px, the wrong one first).
+    alternative_min_turn_deg : float
+        How far an alternative must face from the chosen candidate, degrees.
+    max_alternatives : int
+        Most alternatives kept per person.
+    hypothesis_frames : int
+        :class:`~tracker_core.tracking.RecordingTracker` tracks the chosen start and each
+        alternative over the first this many frames and keeps the one whose sampled frames
+        (``body.length_frames`` of them, at least 3) match the silhouettes best; 0 keeps
+        the first frame's choice. Offline only, and not with an adaptive background.
     """
 
     postures: tuple[str, ...] = _POSTURES
@@ -311,9 +377,22 @@ class InitConfig:
     motion_min_speed_m_s: float = 0.6
     motion_spread_rad: float = 0.4
     min_component_fraction: float = 0.0015
+    alternative_margin: float = 0.05
+    alternative_min_turn_deg: float = 90.0
+    max_alternatives: int = 2
+    hypothesis_frames: int = 30
 
     def __post_init__(self) -> None:
         s = "InitConfig"
+        _check(s, _is_number(self.alternative_margin) and 0 <= self.alternative_margin < 1,
+               "alternative_margin", self.alternative_margin, "a fraction in [0, 1)")
+        _check(s, _is_number(self.alternative_min_turn_deg)
+               and 0 <= self.alternative_min_turn_deg <= 180, "alternative_min_turn_deg",
+               self.alternative_min_turn_deg, "an angle in [0, 180] degrees")
+        for name in ("max_alternatives", "hypothesis_frames"):
+            value = getattr(self, name)
+            _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= 0,
+                   name, value, "an integer >= 0")
         object.__setattr__(self, "postures", tuple(self.postures))
         _check(s, len(self.postures) >= 1 and all(p in _POSTURES for p in self.postures),
                "postures", self.postures, f"a non-empty list among {', '.join(_POSTURES)}")

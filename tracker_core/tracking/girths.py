@@ -149,20 +149,33 @@ def _faces_own_model(contour, keep: np.ndarray, fx: float) -> np.ndarray:
 
 
 def scaled_girths(dims: BodyDimensions, offsets: dict[str, float], *, low: float = 0.7,
-                  high: float = 1.9, reference: BodyDimensions | None = None) -> BodyDimensions:
+                  high: float = 1.9, reference: BodyDimensions | None = None,
+                  max_torso_ratio: float | None = None) -> BodyDimensions:
     """``dims`` with each girth group grown by its offset (metres), as one factor per group.
 
     The factor of a group is ``(r + offset) / r`` with ``r`` its mean half-breadth; the result
-    stays within ``[low, high]`` times ``reference`` (default ``dims``).
+    stays within ``[low, high]`` times ``reference`` (default ``dims``). With
+    ``max_torso_ratio``, the torso's breadth factor (against ``reference``) then stays within
+    that ratio of its depth factor, either way: arms hanging beside the torso hide its
+    breadth in front views, and a narrow torso with the arms at the silhouette's edges
+    explains those views as well as the true one (the CMU walk's first frame measured the
+    breadth at 0.5 times the actor's, the depth at 1.3 times).
     """
     ref = reference or dims
+    relative = {}  # group -> factor against ref
+    for group, (_, names) in GIRTH_GROUPS.items():
+        r, r_ref = _group_radius(dims, names), _group_radius(ref, names)
+        factor = r / r_ref
+        if group in offsets:
+            factor = float(np.clip((r + offsets[group]) / r_ref, low, high))
+        relative[group] = factor
+    if max_torso_ratio is not None and ("torso_width" in offsets or "torso_depth" in offsets):
+        depth = relative["torso_depth"]
+        relative["torso_width"] = float(np.clip(relative["torso_width"], depth / max_torso_ratio,
+                                                depth * max_torso_ratio))
     values = {f: getattr(dims, f) for f in FIELD_NAMES}
-    for group, offset in offsets.items():
-        names = GIRTH_GROUPS[group][1]
-        r = _group_radius(dims, names)
-        factor = (r + offset) / r
-        r_ref = _group_radius(ref, names)
-        factor = float(np.clip(factor * r / r_ref, low, high)) * r_ref / r
+    for group, (_, names) in GIRTH_GROUPS.items():
+        factor = relative[group] * _group_radius(ref, names) / _group_radius(dims, names)
         for n in names:
             values[n] = getattr(dims, n) * factor
     return BodyDimensions(**values)
@@ -178,11 +191,15 @@ class Calibrated(NamedTuple):
 
 
 def calibrate_girths(skeleton: Skeleton, bodies: Sequence[BodyModel], observations: Sequence,
-                     poses: Sequence[Pose], config: TrackerConfig) -> Calibrated:
+                     poses: Sequence[Pose], config: TrackerConfig, *,
+                     references: Sequence[BodyDimensions] | None = None) -> Calibrated:
     """Alternate fits and girth updates (:func:`girth_offsets`), ``body.girth_rounds`` times.
 
     Every fit runs ``init.refine_iterations`` iterations at most; the girth factors stay
-    within ``[body.min_girth_factor, body.max_girth_factor]`` of ``bodies``' own.
+    within ``[body.min_girth_factor, body.max_girth_factor]`` of ``references`` (default
+    ``bodies``' own dimensions: pass the uncalibrated ones when calibrating again, or the
+    bounds compound), and the torso's breadth within ``body.max_torso_girth_ratio`` of its
+    depth (:func:`scaled_girths`).
 
     Returns
     -------
@@ -194,12 +211,14 @@ def calibrate_girths(skeleton: Skeleton, bodies: Sequence[BodyModel], observatio
     fit_cfg = replace(config.fit, max_iterations=max(1, config.init.refine_iterations))
     result = fit_frame(skeleton, bodies, tuple(observations), poses, fit_cfg)
     poses, iterations = tuple(result.poses), result.iterations
-    references = [b.dims for b in bodies]
-    for _ in range(config.body.girth_rounds):
+    references = [b.dims for b in bodies] if references is None else list(references)
+    bc = config.body
+    for _ in range(bc.girth_rounds):
         offsets = girth_offsets(skeleton, bodies, observations, poses, config)
         bodies = tuple(
-            body_model(skeleton, scaled_girths(b.dims, off, low=config.body.min_girth_factor,
-                                               high=config.body.max_girth_factor, reference=ref))
+            body_model(skeleton, scaled_girths(b.dims, off, low=bc.min_girth_factor,
+                                               high=bc.max_girth_factor, reference=ref,
+                                               max_torso_ratio=bc.max_torso_girth_ratio))
             if off else b
             for b, off, ref in zip(bodies, offsets, references))
         result = fit_frame(skeleton, bodies, tuple(observations), poses, fit_cfg)

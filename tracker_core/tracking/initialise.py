@@ -46,6 +46,7 @@ from tracker_core.body import (
 from tracker_core.errors import InputError
 from tracker_core.fitting import BodyModel, fit_frame
 from tracker_core.fitting.model_contour import project_model_mask
+from tracker_core.geometry.rotation import matrix_from_rotvec
 from tracker_core.tracking.config import TrackerConfig
 from tracker_core.tracking.girths import body_model, calibrate_girths, with_girths_of
 from tracker_core.tracking.locate import PersonLocation, locate_people
@@ -273,6 +274,10 @@ class InitResult:
         :func:`candidate_poses`), px, from the last ranking.
     iterations : int
         Fit iterations spent in all (every candidate, every calibration round).
+    alternatives : tuple of tuple of (Pose, BodyModel)
+        Per person, other starts that matched almost as well (``InitConfig.alternative_*``:
+        facing far from the chosen one, scoring within ``alternative_margin`` of it), best
+        first, each its short fit and its model; empty when none.
     """
 
     poses: tuple[Pose, ...]
@@ -283,6 +288,7 @@ class InitResult:
     locations: tuple[PersonLocation, ...]
     candidate_scores: tuple[tuple[float, ...], ...]
     iterations: int = 0
+    alternatives: tuple[tuple[tuple[Pose, BodyModel], ...], ...] = ()
 
 
 def symmetric_score(skeleton: Skeleton, body: BodyModel, pose: Pose,
@@ -370,6 +376,8 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
     calibrate = (bodies is None and config.body.girth_rounds > 0
                  and not config.body.dimensions_file)
     chosen_poses, chosen_models, postures, yaws, all_scores = [], [], [], [], []
+    standard = []  # per person, the chosen posture's uncalibrated dimensions
+    alternatives = []
     spent = 0
     for p, loc in enumerate(locations):
         models = None
@@ -381,6 +389,7 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
         spent += sum(f.iterations for f in fits)
         if calibrate:
             before = cands[best].model.dims
+            standard.append(before)
             calibrated = calibrate_girths(skeleton, (cands[best].model,), observations,
                                           fits[best].poses, config)
             spent += calibrated.iterations
@@ -394,6 +403,7 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
             cands = [Candidate(c.posture, c.yaw, recal[c.posture], c.pose) for c in cands]
             best, fits, scores = _rank(skeleton, cands, views, observations, config)
             spent += sum(f.iterations for f in fits)
+        alternatives.append(_alternatives(fits, cands, scores, best, config))
         chosen_poses.append(fits[best].poses[0])
         chosen_models.append(cands[best].model)
         postures.append(cands[best].posture)
@@ -401,8 +411,9 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
         all_scores.append(tuple(scores))
     poses, models = tuple(chosen_poses), tuple(chosen_models)
     if calibrate:
+        standard = [with_girths_of(m.dims, m.dims, s) for m, s in zip(models, standard)]
         models, poses, residual, used = calibrate_girths(skeleton, models, observations, poses,
-                                                         config)
+                                                         config, references=standard)
         spent += used
     else:
         final = fit_frame(skeleton, models, observations, poses,
@@ -410,7 +421,37 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
         poses, residual = tuple(final.poses), float(final.residual_px)
         spent += final.iterations
     return InitResult(poses, models, residual, tuple(postures), tuple(yaws),
-                      tuple(locations), tuple(all_scores), spent)
+                      tuple(locations), tuple(all_scores), spent, tuple(alternatives))
+
+
+def _facing(pose: Pose) -> float:
+    """Yaw of the pelvis's forward axis about the vertical, radians."""
+    forward = matrix_from_rotvec(pose.root_rotvec)[:2, 0]
+    return math.atan2(forward[1], forward[0])
+
+
+def _alternatives(fits, cands, scores, best: int, config: TrackerConfig
+                  ) -> tuple[tuple[Pose, BodyModel], ...]:
+    """The candidates kept besides ``best`` (``InitConfig.alternative_*``), best first."""
+    ic = config.init
+    if ic.max_alternatives == 0 or not math.isfinite(scores[best]):
+        return ()
+    chosen = _facing(fits[best].poses[0])
+    out: list[tuple[Pose, BodyModel]] = []
+    facings = [chosen]
+    for i in sorted(range(len(scores)), key=lambda k: scores[k]):
+        if i == best or not scores[i] <= scores[best] * (1.0 + ic.alternative_margin):
+            continue
+        pose = fits[i].poses[0]
+        yaw = _facing(pose)
+        turned = [abs((yaw - f + math.pi) % (2 * math.pi) - math.pi) for f in facings]
+        if min(turned) < math.radians(ic.alternative_min_turn_deg):
+            continue
+        out.append((pose, cands[i].model))
+        facings.append(yaw)
+        if len(out) == ic.max_alternatives:
+            break
+    return tuple(out)
 
 
 def poses_from_file(path: str | Path, skeleton: Skeleton, n_persons: int | None = None) -> list[Pose]:

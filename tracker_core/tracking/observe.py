@@ -446,6 +446,12 @@ class Observer:
         self.camera_names = tuple(n for n in rig.names if n in self.segmenters)
 
     @property
+    def repeatable(self) -> bool:
+        """Whether observing a frame again gives the same views: no segmenter learns from the
+        frames it sees (every camera has a plate, given or a sequence median)."""
+        return all(isinstance(s, PlateSegmenter) for s in self.segmenters.values())
+
+    @property
     def static_masks(self) -> dict[str, np.ndarray]:
         """Camera name -> static clutter mask, for the cameras that have any."""
         return {n: c.mask for n, c in self.clutter.items()}

@@ -47,7 +47,13 @@ from tracker_core.tracking.config import DivergenceConfig, PredictionConfig, Tra
 from tracker_core.tracking.girths import body_model, calibrate_girths
 from tracker_core.tracking.initialise import initialise, model_dimensions, symmetric_score
 from tracker_core.tracking.locate import locate_people
-from tracker_core.tracking.observe import FrameObservation, Observer
+from tracker_core.tracking.observe import FrameObservation, Observer, sample_indices
+from tracker_core.tracking.proportions import (
+    LengthCalibration,
+    SampledFrame,
+    calibrate_lengths,
+    frames_score,
+)
 from tracker_core.tracking.recover import recover_limbs
 
 __all__ = [
@@ -495,6 +501,25 @@ class Tracker:
 
 # ----- a whole recording -------------------------------------------------------------------
 
+def hypotheses_apply(config: TrackerConfig, observer: Observer, init, n_frames: int) -> bool:
+    """Whether :class:`RecordingTracker` tries the alternative starts of ``init`` (an
+    :class:`~tracker_core.tracking.initialise.InitResult`) over the first frames: any
+    alternative, ``init.hypothesis_frames`` > 0, frames that can be observed twice, at
+    least two frames."""
+    return (config.init.hypothesis_frames > 0 and any(init.alternatives)
+            and observer.repeatable and min(n_frames, config.init.hypothesis_frames) >= 2)
+
+
+def length_calibration_applies(config: TrackerConfig, observer: Observer, n_frames: int) -> bool:
+    """Whether :class:`RecordingTracker` calibrates segment lengths (``BodyConfig.length_*``):
+    asked for, no dimensions file, at least ``length_min_cameras`` cameras, frames that can
+    be observed twice, and at least two frames to sample."""
+    bc = config.body
+    return (bc.length_frames > 0 and not bc.dimensions_file and observer.repeatable
+            and len(observer.camera_names) >= bc.length_min_cameras
+            and min(n_frames, bc.length_span_frames) >= 2)
+
+
 def travel_headings(first: Sequence, then: Sequence, seconds: float,
                     config: TrackerConfig) -> list[float | None]:
     """Direction of travel (yaw, radians) of each person located in ``first`` and, ``seconds``
@@ -632,8 +657,83 @@ class RecordingTracker:
                                    hints=hints, heading_hints=headings)
             self.state = initial_state(self.skeleton, self.init.bodies, self.init.poses,
                                        frame=self.start, fitted=True, fps=recording.fps)
+        self.lengths: LengthCalibration | None = None
+        self.hypothesis_scores: tuple[float, ...] = ()
+        """Per start tried over the first frames (the chosen first frame's, then each
+        alternative's; ``InitConfig.hypothesis_frames``), the score they ended with, px."""
+        self.hypothesis: int = 0
+        """Index into ``hypothesis_scores`` of the start tracked (0: the first frame's choice)."""
+        sampled = None
+        if self.init is not None and hypotheses_apply(config, self.observer, self.init,
+                                                      self.stop - self.start):
+            sampled = self._choose_start()
+        if length_calibration_applies(config, self.observer, self.stop - self.start):
+            self._calibrate_lengths(sampled)
         self.init_seconds = time.perf_counter() - t0
         self.bodies = self.state.bodies
+
+    def _scout(self, state: TrackState, span: int, picks) -> list[SampledFrame]:
+        """Track frames ``[start, span)`` from ``state`` (nothing is kept but the frames in
+        ``picks``, with their observations and poses)."""
+        rec, observer, cfg = self.recording, self.observer, self.config
+        cameras = [rec.rig[n] for n in observer.camera_names]
+        sampled = []
+        for i in range(self.start, span):
+            keep = expected_masks(state, cameras, cfg) if observer.static_masks else None
+            obs = observer.observe(i, rec.frames.frame(i), keep_masks=keep)
+            state, result = track_step(state, obs, cfg)
+            if i in picks:
+                sampled.append(SampledFrame(obs, tuple(result.poses)))
+        return sampled
+
+    def _picks(self, span: int, count: int) -> set[int]:
+        return {int(i) for i in sample_indices(self.start, span, count)} | {self.start}
+
+    def _choose_start(self) -> list[SampledFrame]:
+        """Track the first frame's choice and every alternative start
+        (``InitResult.alternatives``) over ``init.hypothesis_frames`` frames; keep the one
+        whose sampled frames match the silhouettes best (:func:`frames_score`). Returns the
+        kept start's sampled frames."""
+        cfg = self.config
+        span = min(self.stop, self.start + cfg.init.hypothesis_frames)
+        picks = self._picks(span, max(3, cfg.body.length_frames))
+        states = [self.state]
+        base_bodies, base_poses = self.state.bodies, self.state.poses
+        for p, options in enumerate(self.init.alternatives):
+            for pose, model in options:
+                bodies = base_bodies[:p] + (model,) + base_bodies[p + 1:]
+                poses = base_poses[:p] + (pose,) + base_poses[p + 1:]
+                states.append(initial_state(self.skeleton, bodies, poses, fps=self.recording.fps))
+        runs = [self._scout(s, span, picks) for s in states]
+        scores = [frames_score(self.skeleton, s.bodies, run, cfg) for s, run in zip(states, runs)]
+        scores = [sc if math.isfinite(sc) else math.inf for sc in scores]
+        best = int(np.argmin(scores))
+        self.hypothesis_scores, self.hypothesis = tuple(float(x) for x in scores), best
+        self.state = states[best]
+        return runs[best]
+
+    def _calibrate_lengths(self, sampled: list[SampledFrame] | None = None) -> None:
+        """Track the first ``body.length_span_frames`` frames with the starting models
+        (or take ``sampled``, already tracked), calibrate the segment lengths on
+        ``body.length_frames`` of them
+        (:func:`~tracker_core.tracking.proportions.calibrate_lengths`), and restart the track
+        on the first frame with the calibrated models (girths as calibrated at the start: a
+        second girth calibration on the refitted first frame undid them, CMU walk torso
+        breadth 0.53 times the actor's)."""
+        bc = self.config.body
+        span = min(self.stop, self.start + bc.length_span_frames)
+        picks = self._picks(span, bc.length_frames)
+        if sampled is None:
+            sampled = self._scout(self.state, span, picks)
+        else:
+            sampled = [f for f in sampled if f.observation.frame in picks] or sampled
+        if not sampled or sampled[0].observation.frame != self.start \
+                or not sampled[0].observation.used_views:
+            return
+        cal = calibrate_lengths(self.skeleton, self.state.bodies, sampled, self.config)
+        self.lengths = cal
+        self.state = initial_state(self.skeleton, cal.bodies, cal.poses[0], frame=self.start,
+                                   fitted=True, fps=self.recording.fps)
 
     def __len__(self) -> int:
         return self.stop - self.start

@@ -277,3 +277,29 @@ def test_field_sample_at_the_border_equals_distance_field_sample(with_gradient):
     np.testing.assert_array_equal(f2_r, f2.T)
     np.testing.assert_allclose(res, f2.sum(axis=1), rtol=1e-12, atol=1e-12)
     assert 0 < (~kept).sum() and kept.sum() > 300
+
+
+# ----- the backward term's nearest-point search ----------------------------------------------
+
+@pytest.mark.parametrize("seed", range(6))
+def test_nearest_within_matches_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 300)), int(rng.integers(1, 300))
+    points = rng.uniform(0.0, rng.uniform(3.0, 200.0), (n, 2))
+    queries = rng.uniform(-80.0, 280.0, (k, 2))  # many outside the points' box
+    max_d = float(rng.uniform(2.0, 60.0))
+    dist, index = kernels.nearest_within(points, queries, max_d, 4.0)
+    all_d = np.linalg.norm(queries[:, None, :] - points[None, :, :], axis=2)
+    best = all_d.min(axis=1)
+    within = best <= max_d
+    np.testing.assert_array_equal(np.isfinite(dist), within)
+    np.testing.assert_allclose(dist[within], best[within], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(index[~within], -1)
+    np.testing.assert_allclose(all_d[np.flatnonzero(within), index[within]], best[within], atol=1e-12)
+
+
+def test_nearest_within_with_nothing_to_search():
+    d, i = kernels.nearest_within(np.zeros((0, 2)), np.ones((3, 2)), 10.0, 4.0)
+    assert np.isinf(d).all() and (i == -1).all()
+    d, i = kernels.nearest_within(np.ones((3, 2)), np.zeros((0, 2)), 10.0, 4.0)
+    assert d.shape == (0,) and i.shape == (0,)

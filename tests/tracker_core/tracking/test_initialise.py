@@ -25,6 +25,8 @@ from tracker_core.tracking import (
     silhouette_components,
     triangulate_rays,
 )
+from dataclasses import replace
+
 from tracker_core.tracking.initialise import candidate_yaws, implied_height, plausible_postures
 
 
@@ -188,3 +190,50 @@ def test_poses_from_file(tmp_path):
     # The rest pose's feet are on the floor when the root is at hip height.
     kin = forward_kinematics(SK, BodyDimensions(), Pose.rest(SK, (0, 0, BodyDimensions().hip_height)))
     assert kin.markers[:, 2].min() == pytest.approx(BodyDimensions().ankle_height)
+
+
+# ----- alternative starts (front and back) ----------------------------------------------------
+
+def _facing_pose(yaw_deg: float) -> Pose:
+    return Pose.rest(SK, root_position=(0.0, 0.0, 0.9), root_rotvec=(0.0, 0.0, math.radians(yaw_deg)))
+
+
+def test_alternatives_are_near_ties_facing_far_from_the_choice():
+    from types import SimpleNamespace
+    from tracker_core.tracking.initialise import _alternatives
+    yaws = [0.0, 180.0, 45.0, 175.0, 90.0, -90.0]
+    scores = [2.00, 2.05, 2.01, 2.06, 2.30, 2.02]
+    fits = [SimpleNamespace(poses=(_facing_pose(y),)) for y in yaws]
+    cands = [SimpleNamespace(model=f"model {i}") for i in range(len(yaws))]
+    cfg = TrackerConfig()  # margin 5 %, at least 90 degrees away, at most 2
+    alts = _alternatives(fits, cands, scores, 0, cfg)
+    # -90 (2.02) first, then 180 (2.05); 45 is too close in facing, 175 too close to 180,
+    # 90 too far in score.
+    assert [a[1] for a in alts] == ["model 5", "model 1"]
+    one = replace(cfg, init=replace(cfg.init, max_alternatives=1))
+    assert [a[1] for a in _alternatives(fits, cands, scores, 0, one)] == ["model 5"]
+    none = replace(cfg, init=replace(cfg.init, alternative_margin=0.005))
+    assert _alternatives(fits, cands, scores, 0, none) == ()
+
+
+@pytest.mark.slow
+def test_the_start_that_tracks_better_over_the_first_frames_is_kept(walk_2cam):
+    from dataclasses import replace as dc_replace
+    from tracker_core.tracking import RecordingTracker
+    rec = load_recording(walk_2cam)
+    cfg = TrackerConfig()
+    cfg = replace(cfg, init=replace(cfg.init, hypothesis_frames=10))
+    tracker = RecordingTracker(rec, cfg, stop=12)
+    good_pose, good_body = tracker.state.poses[0], tracker.state.bodies[0]
+    # An alternative turned round and set 30 cm aside cannot match; offered as the first
+    # frame's choice instead, the good start must win as the alternative.
+    bad_pose = good_pose.with_root(position=good_pose.root_position + (0.3, 0.0, 0.0),
+                                   rotvec=(0.0, 0.0, math.pi))
+    tracker.init = dc_replace(tracker.init, alternatives=(((good_pose, good_body),),))
+    from tracker_core.tracking.tracker import initial_state
+    tracker.state = initial_state(SK, (good_body,), (bad_pose,), fps=rec.fps)
+    sampled = tracker._choose_start()
+    assert tracker.hypothesis == 1 and len(tracker.hypothesis_scores) == 2
+    assert tracker.hypothesis_scores[1] < tracker.hypothesis_scores[0]
+    assert tracker.state.poses[0] is good_pose
+    assert sampled[0].observation.frame == 0 and len(sampled) >= 3

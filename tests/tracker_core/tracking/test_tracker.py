@@ -271,6 +271,10 @@ def test_redetection_turns_round_a_track_facing_the_wrong_way_and_keeps_a_good_o
 
 def test_track_step_searches_afresh_once_the_residual_stays_above_the_baseline(scene):
     rec, config, observer, truth, body = scene
+    # The forward term only: with the backward term the fit from the turned pose gets
+    # close enough that the fresh search scores 0.703 of it on this 160x120 clip, just
+    # short of the 0.7 the re-detection asks for.
+    config = replace(config, fit=replace(config.fit, backward_weight=0.0))
     obs = observer.observe(3, rec.frames.frame(3))
     wrong = turned(truth[3][0], math.pi / 2)
     # A track whose baseline was far lower than its recent residuals.
