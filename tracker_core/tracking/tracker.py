@@ -672,6 +672,25 @@ class RecordingTracker:
         self.init_seconds = time.perf_counter() - t0
         self.bodies = self.state.bodies
 
+    @property
+    def start_note(self) -> str:
+        """What the start-up decided beyond the first frame, for the first frame's
+        ``event``: the start kept among the alternatives, and the calibrated lengths."""
+        parts = []
+        if len(self.hypothesis_scores) > 1:
+            scores = ", ".join(f"{s:.2f}" for s in self.hypothesis_scores)
+            which = "the first frame's choice" if self.hypothesis == 0 else \
+                f"alternative {self.hypothesis}"
+            parts.append(f"start: {which} kept over {self.config.init.hypothesis_frames} "
+                         f"frames (scores {scores} px)")
+        if self.lengths is not None:
+            changed = [f"{g} {f:.2f}" for fs in self.lengths.factors for g, f in fs.items()
+                       if abs(f - 1.0) > 1e-9]
+            parts.append("lengths: " + (", ".join(changed) if changed else "standard")
+                         + f" (score {self.lengths.start_score_px:.2f} -> "
+                           f"{self.lengths.score_px:.2f} px)")
+        return "; ".join(parts)
+
     def _scout(self, state: TrackState, span: int, picks) -> list[SampledFrame]:
         """Track frames ``[start, span)`` from ``state`` (nothing is kept but the frames in
         ``picks``, with their observations and poses)."""
@@ -750,9 +769,11 @@ class RecordingTracker:
             obs = observer.observe(i, images, decode_secs=decode, keep_masks=keep)
             hook = self.on_frame
             self.state, result = track_step(self.state, obs, cfg, record=hook is not None)
-            if first and self.init_seconds:
-                result = replace(result, seconds={**result.seconds,
-                                                  "init": result.seconds.get("init", 0.0) + self.init_seconds})
+            if first:
+                note = self.start_note
+                event = "; ".join(e for e in (note, result.event) if e)
+                result = replace(result, event=event, seconds={
+                    **result.seconds, "init": result.seconds.get("init", 0.0) + self.init_seconds})
                 first = False
             if hook is not None:
                 hook(result, obs, images)

@@ -104,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"initialised {tracker.n_persons} person(s) automatically ({postures}) "
               f"in {tracker.init_seconds:.1f} s, residual {tracker.init.residual_px:.2f} px",
               file=sys.stderr)
+    if tracker.start_note:
+        print(tracker.start_note, file=sys.stderr)
     sink = _rerun_sink(args.rrd, recording, tracker, config) if args.rrd is not None else None
     show = sys.stderr.isatty() if args.progress is None else args.progress
     results = []

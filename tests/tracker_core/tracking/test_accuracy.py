@@ -27,12 +27,12 @@ def tracked(path, config: TrackerConfig, **kwargs):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "the issue's target, not met yet: 72 mm mean (Levenberg-Marquardt, the default). The "
-    "mid-stride initial candidates start it at 30 mm, but at 320x240 with two views 90 "
-    "degrees apart the arms and the torso's yaw drift from frame 7 on (wrists 150-350 mm, "
-    "yaw 40 degrees off by frame 13); a left leg forward and a right leg forward also give "
-    "the same two silhouettes. Strict: it fails once the fit meets the target, and the mark "
-    "must go"))
+    "the issue's target, not met yet: 65 mm mean (72 before the backward term). It starts "
+    "at 28 mm, but at 320x240 with two views 90 degrees apart the torso's yaw does not "
+    "follow the walker's turn (7 to 42 degrees over the second; the track stays near -10, "
+    "shoulders 80-110 mm off), and the arms follow it; fitted afresh from the true pose "
+    "every frame it stays at 18-28 mm with about the same residual, so the silhouettes "
+    "hardly tell. Strict: it fails once the fit meets the target, and the mark must go"))
 def test_one_second_two_camera_walk_under_40_mm(walk_2cam):
     _, results, tracks, truth = tracked(walk_2cam, TrackerConfig())
     report = accuracy_report(tracks, truth)
@@ -44,6 +44,11 @@ def test_one_second_two_camera_walk_under_40_mm(walk_2cam):
 def test_two_people_are_tracked_without_a_swap(two_people):
     tracker, results, tracks, truth = tracked(two_people, TrackerConfig(), n_persons=2)
     assert len(tracker.bodies) == 2 and all(len(r.poses) == 2 for r in results)
+    # Four cameras: both persons' lengths were calibrated on the first frames, and the
+    # first frame says so.
+    assert tracker.lengths is not None and len(tracker.lengths.factors) == 2
+    assert "lengths:" in results[0].event
+    assert [b.dims for b in tracker.bodies] == [b.dims for b in tracker.lengths.bodies]
     report = accuracy_report(tracks, truth)
     # Frame by frame, each track stays nearest to the same true person as over the clip.
     for p, q in enumerate(report.matching):

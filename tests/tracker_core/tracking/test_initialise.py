@@ -237,3 +237,4 @@ def test_the_start_that_tracks_better_over_the_first_frames_is_kept(walk_2cam):
     assert tracker.hypothesis_scores[1] < tracker.hypothesis_scores[0]
     assert tracker.state.poses[0] is good_pose
     assert sampled[0].observation.frame == 0 and len(sampled) >= 3
+    assert tracker.start_note.startswith("start: alternative 1 kept over 10 frames")
