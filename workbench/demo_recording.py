@@ -49,6 +49,22 @@ def demo_recording_path(config: SynthConfig = DEMO_CONFIG) -> Path:
     return cache_root() / f"{config.name or 'recording'}-{config_key(config)}"
 
 
+TRACK_VERSION = 2
+"""Bumped when the tracker's code changes what the demo track would be (2: the backward term,
+segment lengths and the front-or-back choice of December 2026)."""
+
+
+def demo_track_path(recording: Path) -> Path:
+    """Where the demo's track of ``recording`` is kept: beside it, named by a hash of the
+    default tracker config and :data:`TRACK_VERSION`, so that a track made by another
+    config or an older tracker is not shown as this one's."""
+    from tracker_core.tracking import TrackerConfig, tracker_config_to_dict
+
+    text = json.dumps({"version": TRACK_VERSION, "config": tracker_config_to_dict(TrackerConfig())},
+                      sort_keys=True, default=str)
+    return recording.with_name(f"{recording.name}-track-{hashlib.sha256(text.encode()).hexdigest()[:12]}")
+
+
 def ensure_demo_recording(config: SynthConfig = DEMO_CONFIG) -> tuple[Path, bool]:
     """Build the recording for ``config`` unless it is cached.
 

@@ -1,7 +1,8 @@
 """``fieldtrack demo``: build the demo recording (first run), track it and open the workbench.
 
 The recording is synthesised on first use and cached (see :mod:`workbench.demo_recording`);
-its track is kept next to it (``<recording>-track``). The first run tracks in the background
+its track is kept next to it (``<recording>-track-<key>``, the key a hash of the tracker's
+default config and version: :func:`~workbench.demo_recording.demo_track_path`). The first run tracks in the background
 while the workbench is already being served, and saves the track when done; later runs show
 the saved track at once. ``--no-serve`` only builds and summarises the recording.
 """
@@ -13,7 +14,7 @@ import time
 
 from tracker_core.recording import format_inspect, load_recording
 from workbench.commands.serve import add_server_arguments, check_port
-from workbench.demo_recording import ensure_demo_recording
+from workbench.demo_recording import demo_track_path, ensure_demo_recording
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -37,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     from workbench.app import WorkbenchServer, has_track  # viser only when serving
 
-    track_dir = path.with_name(f"{path.name}-track")
+    track_dir = demo_track_path(path)
     tracked = has_track(track_dir)
     app = WorkbenchServer(recording, track_dir=track_dir, host=args.host, port=args.port)
     if tracked:

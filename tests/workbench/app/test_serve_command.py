@@ -19,7 +19,7 @@ import pytest
 
 from tracker_core.errors import InputError
 from workbench.commands import demo, serve
-from workbench.demo_recording import demo_recording_path
+from workbench.demo_recording import demo_recording_path, demo_track_path
 
 REPO = Path(__file__).resolve().parents[3]
 # The lead wires serve into workbench/cli.py; until then run the command module directly.
@@ -119,7 +119,8 @@ def test_demo_tracks_in_the_background_and_saves_the_track(walk_folder, tmp_path
             os.environ["FIELDTRACK_CACHE"] = old
     shutil.copytree(walk_folder, cached)
     run = Running("demo", "--port", "0", env=env)
-    track = cached.with_name(cached.name + "-track")
+    track = demo_track_path(cached)
+    assert track.parent == cached.parent and track.name.startswith(cached.name + "-track-")
     try:
         url = run.url()
         assert "tracking in the background" in run.output
