@@ -54,18 +54,19 @@ INSIDE_PROBE_PX = 2.0
 """How far out along the image's normal an image contour point inside the model is probed, px."""
 
 
-def _image_contour(field: DistanceField) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _image_contour(field: DistanceField) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """(points, outward unit normals) both (K, 2) float64, the silhouette component of each
-    point (K,) int32 and the component label image (H, W) int32 (0 outside); cached on the
-    (immutable) field."""
+    point (K,) int32, the component label image (H, W) int32 (0 outside) and the number of
+    labels; cached on the (immutable) field."""
     cached = getattr(field, _CACHE_ATTR, None)
     if cached is not None:
         return cached
     if not field.has_contour:
         points, unit = np.zeros((0, 2)), np.zeros((0, 2))
         component, labels = np.zeros(0, np.int32), np.zeros(field.shape, np.int32)
+        n_labels = 1
     else:
-        _, labels = cv2.connectedComponents((field.T < 0).view(np.uint8), connectivity=8)
+        n_labels, labels = cv2.connectedComponents((field.T < 0).view(np.uint8), connectivity=8)
         v, u = np.nonzero(field.contour_mask)
         q = np.column_stack([u, v]).astype(np.float64)
         s = field.sample(q)
@@ -76,7 +77,7 @@ def _image_contour(field: DistanceField) -> tuple[np.ndarray, np.ndarray, np.nda
         component = labels[v[ok], u[ok]].astype(np.int32)
     for a in (points, unit, component, labels):
         a.setflags(write=False)
-    out = (points, unit, component, labels)
+    out = (points, unit, component, labels, int(n_labels))
     object.__setattr__(field, _CACHE_ATTR, out)
     return out
 
@@ -156,7 +157,7 @@ def match_backward(field: DistanceField, model_pixels: np.ndarray, kept: np.ndar
         point is sent to take part.
     """
     candidates = np.flatnonzero(kept)
-    image, normal, component, labels = _image_contour(field)
+    image, normal, component, labels, n_labels = _image_contour(field)
     if stride > 1:
         image, normal, component = image[::stride], normal[::stride], component[::stride]
     if model_targets is not None and candidates.size and image.shape[0]:
@@ -165,7 +166,7 @@ def match_backward(field: DistanceField, model_pixels: np.ndarray, kept: np.ndar
         t = model_targets[candidates]
         u = np.clip(np.rint(t[:, 0]).astype(np.intp), 0, w - 1)
         v = np.clip(np.rint(t[:, 1]).astype(np.intp), 0, h - 1)
-        reached = np.zeros(int(labels.max()) + 1, bool)
+        reached = np.zeros(n_labels, bool)
         reached[labels[v, u]] = True
         reached[0] = False
         on = reached[component]

@@ -411,6 +411,8 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
         all_scores.append(tuple(scores))
     poses, models = tuple(chosen_poses), tuple(chosen_models)
     if calibrate:
+        # Bound this calibration against standard girths (on the chosen models' lengths),
+        # not against the first calibration's result: the bounds would compound.
         standard = [with_girths_of(m.dims, m.dims, s) for m, s in zip(models, standard)]
         models, poses, residual, used = calibrate_girths(skeleton, models, observations, poses,
                                                          config, references=standard)

@@ -736,9 +736,8 @@ class RecordingTracker:
         (or take ``sampled``, already tracked), calibrate the segment lengths on
         ``body.length_frames`` of them
         (:func:`~tracker_core.tracking.proportions.calibrate_lengths`), and restart the track
-        on the first frame with the calibrated models (girths as calibrated at the start: a
-        second girth calibration on the refitted first frame undid them, CMU walk torso
-        breadth 0.53 times the actor's)."""
+        on the first frame with the calibrated models (their girths are those calibrated at
+        the initialisation)."""
         bc = self.config.body
         span = min(self.stop, self.start + bc.length_span_frames)
         picks = self._picks(span, bc.length_frames)
