@@ -4,8 +4,9 @@ Run from the repository root::
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/fit_iteration.py
 
-Prints wall and CPU time (median of 100 iterations) per update method, and for the default
-(Levenberg-Marquardt) with the backward term (``FitConfig.backward_weight``). Wall time on a busy
+Prints wall and CPU time (median of 100 iterations) per update method without the backward
+term, and for the default (Levenberg-Marquardt with the backward term,
+``FitConfig.backward_weight``). Wall time on a busy
 machine is unreliable; multi-threaded BLAS only adds contention at these sizes, hence the
 single-thread setting.
 """
@@ -32,8 +33,9 @@ def main() -> None:
                               r_knee_flexion=0.5, r_hip_pitch=0.4)
     obs = observe(ring(2, radius=3.5, focal_px=800.0, size=(640, 480)), [truth])
     start = (truth.with_angle(SK, "r_elbow_flexion", 1.0),)
-    configs = {u: FitConfig(update=u) for u in ("paper", "gauss_newton", "levenberg_marquardt")}
-    configs["levenberg_marquardt + backward"] = FitConfig(backward_weight=0.3)
+    configs = {u: FitConfig(update=u, backward_weight=0.0)
+               for u in ("paper", "gauss_newton", "levenberg_marquardt")}
+    configs["levenberg_marquardt + backward (default)"] = FitConfig()
     for update, cfg in configs.items():
         for _ in range(5):
             rec = fit_iteration(SK, (body,), obs, start, cfg)
@@ -44,7 +46,7 @@ def main() -> None:
             wall.append(time.perf_counter() - t)
             cpu.append(time.process_time() - c)
         w, c = 1e3 * np.array(wall), 1e3 * np.array(cpu)
-        print(f"{update:30s} wall {np.median(w):6.2f} ms (min {w.min():.2f})  "
+        print(f"{update:40s} wall {np.median(w):6.2f} ms (min {w.min():.2f})  "
               f"cpu {np.median(c):6.2f} ms  contour points per camera {rec.points_per_camera.tolist()}")
 
 

@@ -42,7 +42,7 @@ from tracker_core.field.distance_field import DistanceField
 
 __all__ = ["BackwardMatches", "image_contour_points", "match_backward"]
 
-try:  # the grid search of the nearest model point (a k-d tree without numba)
+try:  # compiled matching (numpy and a k-d tree without numba)
     from tracker_core.fitting import kernels as _kernels
 except (ImportError, RuntimeError):  # pragma: no cover - no numba, or no writable cache dir
     _kernels = None
@@ -156,8 +156,24 @@ def match_backward(field: DistanceField, model_pixels: np.ndarray, kept: np.ndar
         (``p - (T + 0.5) grad T``); with it, only the silhouette components some kept
         point is sent to take part.
     """
-    candidates = np.flatnonzero(kept)
     image, normal, component, labels, n_labels = _image_contour(field)
+    if _kernels is not None:
+        no = np.zeros((0, 2))
+        point, dist, direction, pixels = _kernels.backward_matches(
+            np.ascontiguousarray(model_pixels, dtype=np.float64), np.ascontiguousarray(kept),
+            no if model_targets is None else np.ascontiguousarray(model_targets, np.float64),
+            model_targets is not None, image, normal, component, int(stride), labels, n_labels,
+            np.zeros((1, 1), bool) if model_mask is None else model_mask,
+            model_mask is not None, INSIDE_PROBE_PX, float(max_distance_px), _GRID_CELL_PX)
+        return BackwardMatches(point, dist, direction, pixels)
+    return _match_backward_numpy(image, normal, component, labels, n_labels, model_pixels, kept,
+                                 max_distance_px, stride, model_mask, model_targets)
+
+
+def _match_backward_numpy(image, normal, component, labels, n_labels, model_pixels, kept,
+                          max_distance_px, stride, model_mask, model_targets) -> BackwardMatches:
+    """:func:`match_backward` without numba (the kernel computes the same arrays)."""
+    candidates = np.flatnonzero(kept)
     if stride > 1:
         image, normal, component = image[::stride], normal[::stride], component[::stride]
     if model_targets is not None and candidates.size and image.shape[0]:
@@ -181,11 +197,7 @@ def match_backward(field: DistanceField, model_pixels: np.ndarray, kept: np.ndar
     if candidates.size == 0 or image.shape[0] == 0:
         return BackwardMatches.empty()
     model = np.ascontiguousarray(model_pixels[candidates], dtype=np.float64)
-    if _kernels is not None:
-        dist, idx = _kernels.nearest_within(model, np.ascontiguousarray(image),
-                                            float(max_distance_px), _GRID_CELL_PX)
-    else:  # pragma: no cover - without numba
-        dist, idx = cKDTree(model).query(image, k=1, distance_upper_bound=max_distance_px)
+    dist, idx = cKDTree(model).query(image, k=1, distance_upper_bound=max_distance_px)
     ok = np.isfinite(dist)
     if not ok.any():
         return BackwardMatches.empty()

@@ -451,3 +451,80 @@ def nearest_within(points, queries, max_distance, cell):
             dist[q] = np.sqrt(best)
             index[q] = arg
     return dist, index
+
+
+@numba.njit(cache=True, nogil=True)
+def backward_matches(model_pixels, kept, targets, use_targets, image, normal, component,
+                     stride, labels, n_labels, mask, use_mask, probe_px, max_distance, cell):
+    """The whole of :func:`tracker_core.fitting.backward.match_backward` after the cached
+    image contour: the stride, the component and inside-the-model tests, the nearest kept
+    model point (:func:`nearest_within`) and the compaction; the same arrays as the numpy
+    code. Returns ``point`` (K,) intp, ``distance`` (K,), ``direction`` (K, 2) and ``pixels``
+    (K, 2)."""
+    n = model_pixels.shape[0]
+    n_kept = 0
+    for i in range(n):
+        if kept[i]:
+            n_kept += 1
+    cand = np.empty(n_kept, np.intp)
+    model = np.empty((n_kept, 2))
+    j = 0
+    for i in range(n):
+        if kept[i]:
+            cand[j] = i
+            model[j, 0] = model_pixels[i, 0]
+            model[j, 1] = model_pixels[i, 1]
+            j += 1
+    h, w = labels.shape
+    reached = np.zeros(n_labels, np.bool_)
+    if use_targets:
+        for j in range(n_kept):
+            i = cand[j]
+            u = min(max(int(np.rint(targets[i, 0])), 0), w - 1)
+            v = min(max(int(np.rint(targets[i, 1])), 0), h - 1)
+            reached[labels[v, u]] = True
+        reached[0] = False
+    k_all = image.shape[0]
+    sel = np.empty((k_all + stride - 1) // stride, np.intp)
+    m = 0
+    if n_kept > 0:
+        for q in range(0, k_all, stride):
+            if use_targets and not reached[component[q]]:
+                continue
+            if use_mask:
+                hm, wm = mask.shape
+                u = min(max(int(np.rint(image[q, 0] + probe_px * normal[q, 0])), 0), wm - 1)
+                v = min(max(int(np.rint(image[q, 1] + probe_px * normal[q, 1])), 0), hm - 1)
+                if mask[v, u]:
+                    continue
+            sel[m] = q
+            m += 1
+    queries = np.empty((m, 2))
+    for a in range(m):
+        queries[a, 0] = image[sel[a], 0]
+        queries[a, 1] = image[sel[a], 1]
+    dist, idx = nearest_within(model, queries, max_distance, cell)
+    found = 0
+    for a in range(m):
+        if idx[a] >= 0:
+            found += 1
+    point = np.empty(found, np.intp)
+    distance = np.empty(found)
+    direction = np.zeros((found, 2))
+    pixels = np.empty((found, 2))
+    b = 0
+    for a in range(m):
+        if idx[a] < 0:
+            continue
+        d = dist[a]
+        point[b] = cand[idx[a]]
+        distance[b] = d
+        du = model[idx[a], 0] - queries[a, 0]
+        dv = model[idx[a], 1] - queries[a, 1]
+        if d > 1e-9:
+            direction[b, 0] = du / d
+            direction[b, 1] = dv / d
+        pixels[b, 0] = queries[a, 0]
+        pixels[b, 1] = queries[a, 1]
+        b += 1
+    return point, distance, direction, pixels

@@ -160,3 +160,23 @@ def test_only_silhouette_components_the_model_is_pulled_to_take_part():
     held = match_backward(field, model, kept, max_distance_px=60.0, model_targets=targets)
     assert (free.pixels[:, 0] > 80).any()           # the right disc's outline, within reach
     assert len(held) > 100 and (held.pixels[:, 0] < 80).all()
+
+
+def test_the_compiled_matching_gives_the_numpy_codes_matches(body, raised):
+    from tracker_core.fitting.backward import _image_contour, _match_backward_numpy
+    pose, obs = raised
+    rec = fit_iteration(SK, (body,), obs, (pose.with_angle(SK, "r_shoulder_roll", 0.2),),
+                        FitConfig(backward_weight=1.0))
+    for c, o in zip(rec.cameras, obs):
+        targets = c.contour.pixels - (c.forces.T + 0.5)[:, None] * c.forces.gradient
+        for kw in ({}, {"model_mask": c.contour.mask, "model_targets": targets}):
+            fast = match_backward(o.field, c.contour.pixels, c.forces.kept, max_distance_px=40.0,
+                                  stride=2, **kw)
+            slow = _match_backward_numpy(*_image_contour(o.field), c.contour.pixels, c.forces.kept,
+                                         40.0, 2, kw.get("model_mask"), kw.get("model_targets"))
+            assert len(fast) == len(slow) > 50
+            np.testing.assert_array_equal(fast.pixels, slow.pixels)
+            np.testing.assert_array_equal(fast.distance_px, slow.distance_px)  # ties aside,
+            same = fast.point == slow.point                                    # the same point
+            assert same.mean() > 0.99
+            np.testing.assert_allclose(fast.direction[same], slow.direction[same], atol=1e-12)
