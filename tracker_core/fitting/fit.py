@@ -285,8 +285,10 @@ def _check(skeleton: Skeleton, bodies, observations, poses, config) -> None:
 
 def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
              observations: Sequence[CameraObservation], poses: Sequence[Pose],
-             config: FitConfig, *, with_skin: bool, with_axes: bool = False):
-    """Kinematics per person and a CameraRecord (or None) per camera at ``poses``.
+             config: FitConfig, *, with_skin: bool, with_axes: bool = False,
+             with_backward: bool = True):
+    """Kinematics per person and a CameraRecord (or None) per camera at ``poses`` (with the
+    backward matches when ``with_backward`` and the config uses them).
 
     Returns ``(kins, records)``, or ``(kins, axes, records)`` with ``with_axes``: ``axes``
     the ``(axes, pivots)`` of :func:`~tracker_core.body.kinematics.joint_axes_world` per
@@ -316,7 +318,7 @@ def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
                               contour, forces, obs.blob_centroids, config)
         a = forces.abs_T
         backward = None
-        if config.uses_backward:
+        if with_backward and config.uses_backward:
             targets = contour.pixels - (forces.T + 0.5)[:, None] * forces.gradient
             backward = match_backward(obs.field, contour.pixels, forces.kept,
                                       max_distance_px=config.max_distance_px,
@@ -538,13 +540,16 @@ def measure_residual(skeleton: Skeleton, bodies: Sequence[BodyModel],
     """
     bodies, observations, poses = tuple(bodies), tuple(observations), tuple(poses)
     _check(skeleton, bodies, observations, poses, config)
-    return _measure(skeleton, bodies, observations, poses, config)[:3]
+    return _measure(skeleton, bodies, observations, poses, config, with_backward=False)[:3]
 
 
 def _measure(skeleton: Skeleton, bodies: tuple, observations: tuple, poses: tuple,
-             config: FitConfig) -> tuple[float, np.ndarray, np.ndarray, float]:
-    """:func:`measure_residual` of checked inputs, and the objective (see IterationRecord)."""
-    _, records = _observe(skeleton, bodies, observations, poses, config, with_skin=False)
+             config: FitConfig, *, with_backward: bool = True
+             ) -> tuple[float, np.ndarray, np.ndarray, float]:
+    """:func:`measure_residual` of checked inputs, and the objective (see IterationRecord;
+    the residual alone without ``with_backward``)."""
+    _, records = _observe(skeleton, bodies, observations, poses, config, with_skin=False,
+                          with_backward=with_backward)
     residual, per_cam, counts = _summary(records)
     return residual, per_cam, counts, _objective(records, residual, config)
 

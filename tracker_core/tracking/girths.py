@@ -82,7 +82,9 @@ def girth_offsets(skeleton: Skeleton, bodies: Sequence[BodyModel], observations:
     list (P) of dict of str to float
         Group -> offset in metres (absent when the group has fewer than 20 points).
     """
-    rec = fit_iteration(skeleton, tuple(bodies), tuple(observations), tuple(poses), config.fit)
+    # Only the contour and its forces are read: no backward matches are needed.
+    rec = fit_iteration(skeleton, tuple(bodies), tuple(observations), tuple(poses),
+                        replace(config.fit, backward_weight=0.0))
     link_group: dict[int, list[str]] = {}
     for group, (links, _) in GIRTH_GROUPS.items():
         for name in links:

@@ -109,7 +109,9 @@ def scaled_lengths(dims: BodyDimensions, factors: dict[str, float]) -> BodyDimen
 
 def _per_person_forward(skeleton: Skeleton, bodies, observations, poses, config) -> list[float]:
     """Each person's mean ``|T|`` over their kept model contour points, px (NaN: none)."""
-    rec = fit_iteration(skeleton, tuple(bodies), tuple(observations), tuple(poses), config.fit)
+    # Only the contour and its forces are read: no backward matches are needed.
+    rec = fit_iteration(skeleton, tuple(bodies), tuple(observations), tuple(poses),
+                        replace(config.fit, backward_weight=0.0))
     sums = np.zeros(len(bodies))
     counts = np.zeros(len(bodies))
     for cam in rec.cameras:
