@@ -3,9 +3,10 @@
 Not a timed test: it prints a table. Every case tracks a short cached synthetic recording
 through the real pipeline (:class:`~tracker_core.tracking.Observer` and
 :func:`~tracker_core.tracking.track_step`), starting from the ground-truth poses of the
-first frame (initialisation, girth calibration and re-initialisation are not per-frame
-work: they are off, so the figures are steady-state tracking), and reports per frame: decode, segmentation,
-contour, distance field; per fit iteration: model contour, forces, update (everything else
+first frame (initialisation and re-initialisation are not per-frame work: they are off;
+the girths and segment lengths are calibrated at the start-up, untimed, as ``fieldtrack
+track`` does, so the figures are steady-state tracking), and reports per frame: decode,
+segmentation, contour, distance field; per fit iteration: model contour, forces, update (everything else
 of an iteration: kinematics, skin pulls, the paper's or the least-squares step); iterations
 per frame; frames per second end to end. The **floor** of a case is the per-pixel work no
 tracker can avoid, timed alone on the same frames: decode, plate segmentation and one exact
@@ -307,11 +308,13 @@ def run_case(case: SpeedCase, *, n_frames: int = RECORDING_FRAMES, track_frames:
     try:
         names = rec.rig.names[: case.n_cameras]
         base = config or TrackerConfig()
-        # Steady-state tracking: no girth calibration and no re-initialisation (neither is
-        # per-frame work; a re-initialisation would be timed as a frame).
+        # Steady-state tracking: the start-up (girth and length calibration, untimed) is the
+        # product's, so the model fits the actor as it would; no re-initialisation (not
+        # per-frame work; it would be timed as a frame). Uncalibrated girths left 10-17 % of
+        # the 2-camera walk's silhouette unexplained, and the limb search then ran on most
+        # frames: half the fit's time, none of it steady-state tracking.
         cfg = replace(base, field=replace(base.field, backend=case.backend),
                       observe=replace(base.observe, cameras=tuple(names)),
-                      body=replace(base.body, girth_rounds=0),
                       divergence=replace(base.divergence, enabled=False))
         truth = load_ground_truth_poses(rec.ground_truth_poses)
         tracker = RecordingTracker(rec, cfg, n_persons=case.n_persons, init_poses=truth[0])

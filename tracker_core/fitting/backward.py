@@ -66,8 +66,21 @@ def _image_contour(field: DistanceField) -> tuple[np.ndarray, np.ndarray, np.nda
         component, labels = np.zeros(0, np.int32), np.zeros(field.shape, np.int32)
         n_labels = 1
     else:
-        n_labels, labels = cv2.connectedComponents((field.T < 0).view(np.uint8), connectivity=8)
-        v, u = np.nonzero(field.contour_mask)
+        # Label and scan only a box holding every inside and every contour pixel, starting
+        # it an even number of pixels in, so that the labelling (2 x 2 blocks) numbers the
+        # components as on the whole image.
+        inside = (field.T < 0).view(np.uint8)
+        boxes = [cv2.boundingRect(m) for m in (inside, field.contour_mask.view(np.uint8))]
+        boxes = [(x, y, x + bw, y + bh) for x, y, bw, bh in boxes if bw > 0 and bh > 0]
+        x0, y0 = min(b[0] for b in boxes), min(b[1] for b in boxes)
+        x1, y1 = max(b[2] for b in boxes), max(b[3] for b in boxes)
+        x0, y0 = x0 - x0 % 2, y0 - y0 % 2
+        labels = np.zeros(field.shape, np.int32)
+        n_labels, labels[y0:y1, x0:x1] = cv2.connectedComponents(
+            np.ascontiguousarray(inside[y0:y1, x0:x1]), connectivity=8)
+        v, u = np.nonzero(field.contour_mask[y0:y1, x0:x1])
+        v += y0
+        u += x0
         q = np.column_stack([u, v]).astype(np.float64)
         s = field.sample(q)
         norm = np.hypot(s.grad[:, 0], s.grad[:, 1])

@@ -41,9 +41,10 @@ and at a margin around the neighbour rather than inside it, so that thin parts (
 3 px wide) count. Where two people touch in the image, both lose the points along the
 shared boundary: there the image cannot tell whose contour it is.
 
-For one person in a camera without distortion, the field sample, the 2D forces and the 3D
-directions run as compiled loops (:mod:`tracker_core.fitting.kernels`, numba); the
-back-projection stays the matrix product below, and the results are the same bit for bit.
+In a camera without distortion, the field sample, the 2D forces, the multi-person rules
+and the 3D directions run as compiled loops (:mod:`tracker_core.fitting.kernels`, numba);
+the back-projection stays the matrix product below, and the results are the same bit for
+bit.
 """
 
 from __future__ import annotations
@@ -216,6 +217,42 @@ def _single_person_compiled(camera: Camera, field: DistanceField, contour: Model
     return out
 
 
+def _multi_person_compiled(camera: Camera, field: DistanceField, contour: ModelContour,
+                           p_t: np.ndarray, max_distance_px: float,
+                           person_margin_px: float) -> ContourForces:
+    """:func:`contour_forces` of several persons in a camera without distortion, with the
+    compiled loops (the same arrays as the numpy code below): the field sample and 2D
+    forces of :func:`single_person_forces`, then :func:`multi_person_rules`."""
+    grad = field._grad
+    T_img = field.T
+    Tx, Ty = (T_img, T_img) if grad is None else grad
+    kept, T, unit, unit_r, f2, f2_r, _ = _kernels.single_person_forces(
+        np.ascontiguousarray(p_t), T_img, Tx, Ty, grad is not None, MIN_GRADIENT,
+        float(max_distance_px))
+    person = contour.person
+    r = int(np.ceil(person_margin_px))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * max(r, 0) + 1,) * 2)
+    if _kernels.multi_person_rules(p_t, T, unit, kept, person, contour.person_masks, disc,
+                                   float(max_distance_px)):
+        drop = ~kept
+        T[drop] = 0.0
+        unit[:, drop] = 0.0
+        unit_r[drop] = 0.0
+        f2[:, drop] = 0.0
+        f2_r[drop] = 0.0
+    f3 = camera.steps_at_depth_t(f2, contour.depth)
+    d3, d3_r = _kernels.unit_directions(camera._A[:, :2] @ unit, kept)
+    n_persons = contour.n_persons
+    resultant = np.stack([np.bincount(person, weights=f2[0], minlength=n_persons),
+                          np.bincount(person, weights=f2[1], minlength=n_persons)], axis=1)
+    out = ContourForces(kept=kept, T=T, gradient=unit_r, forces_2d=f2_r,
+                        forces_3d=np.ascontiguousarray(f3.T), direction_3d=d3_r,
+                        resultant_2d=resultant)
+    object.__setattr__(out, "_derived", {"gradient_t": unit, "forces_3d_t": f3,
+                                         "direction_3d_t": d3})
+    return out
+
+
 def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, *,
                    max_distance_px: float = 40.0, person_margin_px: float = 3.0) -> ContourForces:
     """The forces of Eq. 3-4 on every point of ``contour``, in 2D and back-projected.
@@ -243,9 +280,12 @@ def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, 
     p = contour.pixels
     derived = contour._derived
     p_t = derived["pixels_t"] if derived is not None else np.ascontiguousarray(p.T)
-    if (_kernels is not None and camera._pinhole and contour.n_persons == 1 and n
-            and min(field.shape) >= 2 and p_t.dtype == np.float64 and np.isfinite(p_t).all()):
-        return _single_person_compiled(camera, field, contour, p_t, max_distance_px)
+    if (_kernels is not None and camera._pinhole and n and min(field.shape) >= 2
+            and p_t.dtype == np.float64 and np.isfinite(p_t).all()):
+        if contour.n_persons == 1:
+            return _single_person_compiled(camera, field, contour, p_t, max_distance_px)
+        return _multi_person_compiled(camera, field, contour, p_t, max_distance_px,
+                                      person_margin_px)
     s = field.sample(p)
     T_raw, grad, in_image = s.T, s.grad.T, s.in_image                           # grad (2, N)
     gnorm = np.hypot(grad[0], grad[1])

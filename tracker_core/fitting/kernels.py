@@ -13,12 +13,16 @@ arithmetic in plain loops:
   compaction of the kept samples (face, link and person per sample included);
 * :func:`single_person_forces` and :func:`unit_directions`: the field sample, the 2D
   forces and the unit 3D directions of ``contour_forces`` for one person;
+* :func:`multi_person_rules`: the three multi-person rules of ``contour_forces`` (inside
+  another person's model, pulled to within ``person_margin_px`` of one, beyond
+  ``max_distance_px``) after :func:`single_person_forces`' field sample, the margin test
+  read off the masks through the dilation's own structuring element instead of dilating
+  them;
 * :func:`nearest_within`: the nearest model contour point of every image contour point for
   the backward term (:mod:`tracker_core.fitting.backward`), by a uniform grid, in place of a
   k-d tree (the same distances; about 5x faster at ~1,000 points).
 
-They are used for cameras **without distortion** only (and the forces for one person
-only); the other cases keep the numpy/OpenCV code. The callers keep the parts that are
+They are used for cameras **without distortion** only; the other cases keep the numpy/OpenCV code. The callers keep the parts that are
 matrix products (``camera.project_h`` of the vertices and the samples, the
 back-projection ``camera.steps_at_depth_t``) and the mask drawing (``cv2.convexHull`` +
 ``cv2.fillConvexPoly``), so that every floating-point step is the numpy code's, in the
@@ -33,7 +37,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["contour_samples", "nearest_within", "visible_samples"]
+__all__ = ["contour_samples", "multi_person_rules", "nearest_within", "visible_samples"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -528,3 +532,70 @@ def backward_matches(model_pixels, kept, targets, use_targets, image, normal, co
         pixels[b, 1] = queries[a, 1]
         b += 1
     return point, distance, direction, pixels
+
+
+@numba.njit(cache=True, nogil=True)
+def multi_person_rules(pixels_t, T, unit, kept, person, masks, disc, max_distance_px):
+    """Drop, in place in ``kept``, the points the multi-person rules of
+    :func:`tracker_core.fitting.forces.contour_forces` drop; returns the number dropped.
+
+    Parameters
+    ----------
+    pixels_t : ndarray (2, N) float64, px
+    T : ndarray (N,) float64, px (0 where not kept), and unit : ndarray (2, N), as
+        :func:`single_person_forces` returns them
+    kept : ndarray (N,) bool (updated)
+    person : ndarray (N,) intp
+    masks : ndarray (P, H, W) bool
+        Every person's projected model.
+    disc : ndarray (S, S) uint8, S odd
+        ``cv2.getStructuringElement(MORPH_ELLIPSE, (S, S))``: a pixel is within the margin
+        of mask ``k`` where OpenCV's dilation of ``k`` by it is set, i.e. some element
+        ``disc[a, b]`` has ``masks[k, v + a - S // 2, u + b - S // 2]`` (inside the image).
+
+    A kept point of person ``p`` is dropped when its nearest pixel (``rint``) is in another
+    person's mask, when ``|T| > max_distance_px``, or when ``T != 0`` and the nearest
+    pixel of its target ``p_i - T unit`` is inside the image and within the margin of
+    another person's mask.
+    """
+    n_persons, h, w = masks.shape
+    s = disc.shape[0]
+    r = s // 2
+    dropped = 0
+    for i in range(pixels_t.shape[1]):
+        if not kept[i]:
+            continue
+        me = person[i]
+        t = T[i]
+        drop = abs(t) > max_distance_px
+        u = np.rint(pixels_t[0, i])
+        v = np.rint(pixels_t[1, i])
+        if not drop and u >= 0 and u < w and v >= 0 and v < h:
+            iu, iv = np.intp(u), np.intp(v)
+            for k in range(n_persons):
+                if k != me and masks[k, iv, iu]:
+                    drop = True
+                    break
+        if not drop and t != 0:
+            qu = np.rint(pixels_t[0, i] - t * unit[0, i])
+            qv = np.rint(pixels_t[1, i] - t * unit[1, i])
+            if qu >= 0 and qu < w and qv >= 0 and qv < h:
+                iu, iv = np.intp(qu), np.intp(qv)
+                for k in range(n_persons):
+                    if k == me or drop:
+                        continue
+                    for a in range(s):
+                        y = iv + a - r
+                        if y < 0 or y >= h:
+                            continue
+                        for b in range(s):
+                            x = iu + b - r
+                            if x >= 0 and x < w and disc[a, b] and masks[k, y, x]:
+                                drop = True
+                                break
+                        if drop:
+                            break
+        if drop:
+            kept[i] = False
+            dropped += 1
+    return dropped

@@ -303,3 +303,49 @@ def test_nearest_within_with_nothing_to_search():
     assert np.isinf(d).all() and (i == -1).all()
     d, i = kernels.nearest_within(np.ones((3, 2)), np.zeros((0, 2)), 10.0, 4.0)
     assert d.shape == (0,) and i.shape == (0,)
+
+
+def test_multi_person_rules_drop_what_whole_image_dilation_says(body, synth, arms_out_pose, path):
+    """Two persons overlapping in the view, against a field of the first one moved aside:
+    every rule drops points, and both paths keep exactly the points an independent
+    computation keeps (rint lookups in the masks and in OpenCV's dilation of the whole
+    masks, the rules written out here)."""
+    other = type(arms_out_pose)(arms_out_pose.root_position + np.array([0.25, 0.3, 0.0]),
+                                arms_out_pose.root_rotvec, arms_out_pose.angles)
+    poses = [arms_out_pose, other]
+    posed = [body.topology.pose(forward_kinematics(SK, body.dims, p)) for p in poses]
+    aside = type(arms_out_pose)(arms_out_pose.root_position + np.array([0.0, 0.5, 0.0]),
+                                arms_out_pose.root_rotvec, arms_out_pose.angles)
+    cam = synth.ring(1, phase=0.1)[0]
+    assert cam._pinhole
+    field = synth.field_of(synth.silhouette(cam, [aside]))
+    c = project_model_contour(cam, posed)
+    f = contour_forces(cam, field, c, max_distance_px=20.0, person_margin_px=3.0)
+
+    s = field.sample(c.pixels)
+    gnorm = np.hypot(s.grad[:, 0], s.grad[:, 1])
+    sampled = s.in_image & (gnorm >= MIN_GRADIENT)
+    T = np.where(sampled, s.T, 0.0)
+    unit = s.grad / np.where(sampled, gnorm, 1.0)[:, None]
+    h, w = c.mask.shape
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+    grown = [cv2.dilate(m.view(np.uint8), disc).view(bool) for m in c.person_masks]
+
+    def at(masks, px):
+        q = np.rint(px).astype(np.intp)
+        ok = (q[:, 0] >= 0) & (q[:, 0] < w) & (q[:, 1] >= 0) & (q[:, 1] < h)
+        out = np.zeros((len(masks), len(px)), bool)
+        for k, m in enumerate(masks):
+            out[k, ok] = m[q[ok, 1], q[ok, 0]]
+        return out
+
+    others = np.arange(2)[:, None] != c.person[None, :]
+    in_other = (at(c.person_masks, c.pixels) & others).any(axis=0)
+    onto = (at(grown, c.pixels - T[:, None] * unit) & others).any(axis=0) & (T != 0)
+    far = np.abs(T) > 20.0
+    for rule in (in_other, onto, far):
+        assert (rule & sampled).sum() > 10
+    np.testing.assert_array_equal(f.kept, sampled & ~(in_other | onto | far))
+    assert np.all(f.T[~f.kept] == 0) and np.all(f.forces_2d[~f.kept] == 0)
+    np.testing.assert_allclose(f.resultant_2d,
+                               [f.forces_2d[c.person == k].sum(axis=0) for k in range(2)])
