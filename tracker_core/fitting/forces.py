@@ -196,25 +196,37 @@ def _in_other(masks: np.ndarray, person: np.ndarray, pixels_t: np.ndarray) -> np
     return out
 
 
+def _compiled_sample(field: DistanceField, p_t: np.ndarray, max_distance_px: float) -> tuple:
+    """:func:`~tracker_core.fitting.kernels.single_person_forces` of the points ``p_t`` on
+    ``field``: ``(kept, T, unit, unit_r, f2, f2_r, resultant)``."""
+    grad = field._grad
+    T_img = field.T
+    Tx, Ty = (T_img, T_img) if grad is None else grad
+    return _kernels.single_person_forces(np.ascontiguousarray(p_t), T_img, Tx, Ty,
+                                         grad is not None, MIN_GRADIENT, float(max_distance_px))
+
+
+def _compiled_result(camera: Camera, contour: ModelContour, kept, T, unit, unit_r, f2, f2_r,
+                     resultant: np.ndarray) -> ContourForces:
+    """The :class:`ContourForces` of the compiled paths: the back-projection as in the numpy
+    code, the unit 3D directions by the kernel."""
+    f3 = camera.steps_at_depth_t(f2, contour.depth)
+    d3, d3_r = _kernels.unit_directions(camera._A[:, :2] @ unit, kept)
+    out = ContourForces(kept=kept, T=T, gradient=unit_r, forces_2d=f2_r,
+                        forces_3d=np.ascontiguousarray(f3.T), direction_3d=d3_r,
+                        resultant_2d=resultant)
+    object.__setattr__(out, "_derived", {"gradient_t": unit, "forces_3d_t": f3,
+                                         "direction_3d_t": d3})
+    return out
+
+
 def _single_person_compiled(camera: Camera, field: DistanceField, contour: ModelContour,
                             p_t: np.ndarray, max_distance_px: float) -> ContourForces:
     """:func:`contour_forces` of one person in a camera without distortion, with the
     compiled loops of :mod:`tracker_core.fitting.kernels` (the same arrays, bit for bit:
     the field sample and the 2D forces there, the back-projection here as below)."""
-    grad = field._grad
-    T_img = field.T
-    Tx, Ty = (T_img, T_img) if grad is None else grad
-    kept, T, unit, unit_r, f2, f2_r, res = _kernels.single_person_forces(
-        np.ascontiguousarray(p_t), T_img, Tx, Ty, grad is not None, MIN_GRADIENT,
-        float(max_distance_px))
-    f3 = camera.steps_at_depth_t(f2, contour.depth)
-    d3, d3_r = _kernels.unit_directions(camera._A[:, :2] @ unit, kept)
-    out = ContourForces(kept=kept, T=T, gradient=unit_r, forces_2d=f2_r,
-                        forces_3d=np.ascontiguousarray(f3.T), direction_3d=d3_r,
-                        resultant_2d=res.reshape(1, 2))
-    object.__setattr__(out, "_derived", {"gradient_t": unit, "forces_3d_t": f3,
-                                         "direction_3d_t": d3})
-    return out
+    *sampled, res = _compiled_sample(field, p_t, max_distance_px)
+    return _compiled_result(camera, contour, *sampled, res.reshape(1, 2))
 
 
 def _multi_person_compiled(camera: Camera, field: DistanceField, contour: ModelContour,
@@ -223,12 +235,7 @@ def _multi_person_compiled(camera: Camera, field: DistanceField, contour: ModelC
     """:func:`contour_forces` of several persons in a camera without distortion, with the
     compiled loops (the same arrays as the numpy code below): the field sample and 2D
     forces of :func:`single_person_forces`, then :func:`multi_person_rules`."""
-    grad = field._grad
-    T_img = field.T
-    Tx, Ty = (T_img, T_img) if grad is None else grad
-    kept, T, unit, unit_r, f2, f2_r, _ = _kernels.single_person_forces(
-        np.ascontiguousarray(p_t), T_img, Tx, Ty, grad is not None, MIN_GRADIENT,
-        float(max_distance_px))
+    kept, T, unit, unit_r, f2, f2_r, _ = _compiled_sample(field, p_t, max_distance_px)
     person = contour.person
     r = int(np.ceil(person_margin_px))
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * max(r, 0) + 1,) * 2)
@@ -240,17 +247,10 @@ def _multi_person_compiled(camera: Camera, field: DistanceField, contour: ModelC
         unit_r[drop] = 0.0
         f2[:, drop] = 0.0
         f2_r[drop] = 0.0
-    f3 = camera.steps_at_depth_t(f2, contour.depth)
-    d3, d3_r = _kernels.unit_directions(camera._A[:, :2] @ unit, kept)
     n_persons = contour.n_persons
     resultant = np.stack([np.bincount(person, weights=f2[0], minlength=n_persons),
                           np.bincount(person, weights=f2[1], minlength=n_persons)], axis=1)
-    out = ContourForces(kept=kept, T=T, gradient=unit_r, forces_2d=f2_r,
-                        forces_3d=np.ascontiguousarray(f3.T), direction_3d=d3_r,
-                        resultant_2d=resultant)
-    object.__setattr__(out, "_derived", {"gradient_t": unit, "forces_3d_t": f3,
-                                         "direction_3d_t": d3})
-    return out
+    return _compiled_result(camera, contour, kept, T, unit, unit_r, f2, f2_r, resultant)
 
 
 def contour_forces(camera: Camera, field: DistanceField, contour: ModelContour, *,
