@@ -285,10 +285,10 @@ def _check(skeleton: Skeleton, bodies, observations, poses, config) -> None:
 
 def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
              observations: Sequence[CameraObservation], poses: Sequence[Pose],
-             config: FitConfig, *, with_skin: bool, with_axes: bool = False,
-             with_backward: bool = True):
+             config: FitConfig, *, with_axes: bool = False, with_backward: bool = True):
     """Kinematics per person and a CameraRecord (or None) per camera at ``poses`` (with the
-    backward matches when ``with_backward`` and the config uses them).
+    backward matches when ``with_backward`` and the config uses them; without skin pulls,
+    which :func:`_with_skin` adds).
 
     Returns ``(kins, records)``, or ``(kins, axes, records)`` with ``with_axes``: ``axes``
     the ``(axes, pivots)`` of :func:`~tracker_core.body.kinematics.joint_axes_world` per
@@ -312,10 +312,6 @@ def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
         forces = contour_forces(obs.camera, obs.field, contour,
                                 max_distance_px=config.max_distance_px,
                                 person_margin_px=config.person_margin_px)
-        skin: tuple[SkinPull, ...] = ()
-        if with_skin and config.enable_skin and len(obs.blob_centroids):
-            skin = skin_pulls(skeleton, obs.camera, c, kins, [b.link_centres for b in bodies],
-                              contour, forces, obs.blob_centroids, config)
         a = forces.abs_T
         backward = None
         if with_backward and config.uses_backward:
@@ -324,7 +320,7 @@ def _observe(skeleton: Skeleton, bodies: Sequence[BodyModel],
                                       max_distance_px=config.max_distance_px,
                                       stride=config.backward_stride, model_mask=contour.mask,
                                       model_targets=targets)
-        records.append(CameraRecord(contour, forces, skin,
+        records.append(CameraRecord(contour, forces, (),
                                     float(a.mean()) if a.size else 0.0, int(a.size), backward))
     if with_axes:
         return kins, axes, records
@@ -506,8 +502,33 @@ def fit_iteration(skeleton: Skeleton, bodies: Sequence[BodyModel],
 def _iteration(skeleton: Skeleton, bodies: tuple, observations: tuple, poses: tuple,
                config: FitConfig) -> IterationRecord:
     """:func:`fit_iteration` of checked inputs."""
-    kins, axes, records = _observe(skeleton, bodies, observations, poses, config,
-                                   with_skin=True, with_axes=True)
+    return _step(skeleton, bodies, observations, poses, config,
+                 _observe(skeleton, bodies, observations, poses, config, with_axes=True))
+
+
+def _with_skin(skeleton: Skeleton, bodies: tuple, observations: tuple, kins, records,
+               config: FitConfig) -> list:
+    """``records`` with each camera's skin pulls (not in :func:`_observe`'s)."""
+    if not config.enable_skin:
+        return list(records)
+    out = []
+    for c, (obs, rec) in enumerate(zip(observations, records)):
+        if rec is not None and len(obs.blob_centroids):
+            pulls = skin_pulls(skeleton, obs.camera, c, kins, [b.link_centres for b in bodies],
+                               rec.contour, rec.forces, obs.blob_centroids, config)
+            rec = CameraRecord(rec.contour, rec.forces, pulls, rec.residual_px, rec.n_points,
+                               rec.backward)
+        out.append(rec)
+    return out
+
+
+def _step(skeleton: Skeleton, bodies: tuple, observations: tuple, poses: tuple,
+          config: FitConfig, observed) -> IterationRecord:
+    """The step of :func:`fit_iteration` from ``observed``, the ``(kins, axes, records)`` of
+    ``_observe(..., with_axes=True)`` at ``poses``: the skin pulls are added
+    here, so a caller can judge the residual before paying for them and the step."""
+    kins, axes, records = observed
+    records = _with_skin(skeleton, bodies, observations, kins, records, config)
     residual, per_cam, counts = _summary(records)
     steps, new_poses = [], []
     for p, (body, pose, kin) in enumerate(zip(bodies, poses, kins)):
@@ -548,7 +569,7 @@ def _measure(skeleton: Skeleton, bodies: tuple, observations: tuple, poses: tupl
              ) -> tuple[float, np.ndarray, np.ndarray, float]:
     """:func:`measure_residual` of checked inputs, and the objective (see IterationRecord;
     the residual alone without ``with_backward``)."""
-    _, records = _observe(skeleton, bodies, observations, poses, config, with_skin=False,
+    _, records = _observe(skeleton, bodies, observations, poses, config,
                           with_backward=with_backward)
     residual, per_cam, counts = _summary(records)
     return residual, per_cam, counts, _objective(records, residual, config)
@@ -581,19 +602,22 @@ def fit_frame(skeleton: Skeleton, bodies: tuple[BodyModel, ...],
     stalled = 0
     converged = False
     for _ in range(config.max_iterations):
-        rec = _iteration(skeleton, bodies, observations, poses, config)
-        history.append(rec.residual_px)
-        objective = rec.objective_px
+        # Judge the residual first: the step of the iteration that ends the loop would be
+        # dropped, so it (and its skin pulls) is not computed.
+        observed = _observe(skeleton, bodies, observations, poses, config, with_axes=True)
+        residual, per_cam, counts = _summary(observed[2])
+        objective = _objective(observed[2], residual, config)
+        history.append(residual)
         if best is None or objective < best[4] - config.tolerance_px:
             stalled = 0
         else:
             stalled += 1
         if best is None or objective < best[4]:
-            best = (rec.residual_px, poses, rec.residual_per_camera, rec.points_per_camera,
-                    objective)
+            best = (residual, poses, per_cam, counts, objective)
         if stalled >= config.patience:
             converged = True
             break
+        rec = _step(skeleton, bodies, observations, poses, config, observed)
         if record:
             records.append(rec)
         poses = rec.next_poses

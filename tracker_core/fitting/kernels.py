@@ -18,6 +18,9 @@ arithmetic in plain loops:
   ``max_distance_px``) after :func:`single_person_forces`' field sample, the margin test
   read off the masks through the dilation's own structuring element instead of dilating
   them;
+* :func:`link_moments`: the per-link moments of the least-squares step
+  (:func:`tracker_core.fitting.motion.link_moments_t`) in one pass over the rows, where
+  numpy makes some forty passes and an ``add.at``;
 * :func:`nearest_within`: the nearest model contour point of every image contour point for
   the backward term (:mod:`tracker_core.fitting.backward`), by a uniform grid, in place of a
   k-d tree (the same distances; about 5x faster at ~1,000 points).
@@ -37,7 +40,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["contour_samples", "multi_person_rules", "nearest_within", "visible_samples"]
+__all__ = ["contour_samples", "link_moments", "multi_person_rules", "nearest_within",
+           "visible_samples"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -599,3 +603,60 @@ def multi_person_rules(pixels_t, T, unit, kept, person, masks, disc, max_distanc
             kept[i] = False
             dropped += 1
     return dropped
+
+
+@numba.njit(cache=True, nogil=True)
+def link_moments(link, points_t, directions_t, weights, residuals, has_residuals, extra_t,
+                 n_links):
+    """Per-link sums of ``w psi psi^T`` (upper triangle), ``w r psi`` and ``extra`` columns,
+    as :func:`tracker_core.fitting.motion.link_moments_t`'s numpy code forms and sums them.
+
+    Parameters
+    ----------
+    link : ndarray (N,) intp, in ``[0, n_links)``
+    points_t, directions_t : ndarray (3, N) float64
+        ``X_i`` and ``n_i``; ``psi_i = [n_i, X_i x n_i]``.
+    weights : ndarray (N,) float64
+    residuals : ndarray (N,) float64 (read only when ``has_residuals``)
+    extra_t : ndarray (K, N) float64, K >= 0
+        More rows summed per link, unweighted.
+    n_links : int
+
+    Returns
+    -------
+    ndarray (21 + 6 + K, n_links) float64
+        Rows: the upper triangle of the second moment in ``numpy.triu_indices(6)`` order,
+        then the first moment (zero without residuals), then the extra sums.
+
+    Every product is numpy's, in numpy's order, and each link's values are added in row
+    order starting from zero (what ``numpy.add.at`` does), so the sums are the numpy code's
+    bit for bit.
+    """
+    n = link.shape[0]
+    k_extra = extra_t.shape[0]
+    out = np.zeros((27 + k_extra, n_links))
+    for i in range(n):
+        l = link[i]
+        nx, ny, nz = directions_t[0, i], directions_t[1, i], directions_t[2, i]
+        x, y, z = points_t[0, i], points_t[1, i], points_t[2, i]
+        psi3 = y * nz
+        psi3 -= z * ny
+        psi4 = z * nx
+        psi4 -= x * nz
+        psi5 = x * ny
+        psi5 -= y * nx
+        psi = (nx, ny, nz, psi3, psi4, psi5)
+        w = weights[i]
+        row = 0
+        for a in range(6):
+            wa = psi[a] * w
+            for b in range(a, 6):
+                out[row, l] += wa * psi[b]
+                row += 1
+        if has_residuals:
+            r = residuals[i]
+            for a in range(6):
+                out[21 + a, l] += (psi[a] * w) * r
+        for e in range(k_extra):
+            out[27 + e, l] += extra_t[e, i]
+    return out

@@ -40,6 +40,11 @@ from tracker_core.fitting.config import N_ROOT
 
 __all__ = ["point_jacobian", "MotionBasis"]
 
+try:  # the per-link moments as one compiled pass (numpy otherwise)
+    from tracker_core.fitting import kernels as _kernels
+except (ImportError, RuntimeError):  # pragma: no cover - no numba, or no writable cache dir
+    _kernels = None
+
 _EYE = np.eye(3)
 
 
@@ -314,7 +319,37 @@ def link_moments_t(link: np.ndarray, points_t: np.ndarray, directions_t: np.ndar
         ``sum_i w_i r_i psi_i`` per link (None without ``residuals``).
     extra : ndarray of shape (K, L)
         Only when ``extra_t`` is given: its per-link sums.
+
+    Each link's terms are added in row order (a compiled loop,
+    :func:`~tracker_core.fitting.kernels.link_moments`, or ``numpy.add.at`` without numba:
+    the same sums bit for bit).
     """
+    if _kernels is not None and link.shape[0]:
+        return _link_moments_compiled(link, points_t, directions_t, weights, residuals,
+                                      n_links, extra_t)
+    return _link_moments_numpy(link, points_t, directions_t, weights, residuals, n_links,
+                               extra_t)
+
+
+def _link_moments_compiled(link, points_t, directions_t, weights, residuals, n_links, extra_t):
+    """:func:`link_moments_t` by :func:`~tracker_core.fitting.kernels.link_moments`."""
+    f64 = np.float64
+    has_r = residuals is not None
+    extra = np.zeros((0, link.shape[0])) if extra_t is None else np.asarray(extra_t, f64)
+    sums = _kernels.link_moments(np.asarray(link, np.intp), np.asarray(points_t, f64),
+                                 np.asarray(directions_t, f64),
+                                 np.broadcast_to(np.asarray(weights, f64), link.shape),
+                                 np.asarray(residuals, f64) if has_r else np.zeros(0), has_r,
+                                 extra, int(n_links))
+    second = sums[:_IU.size].T[:, _FULL]                                          # (L, 6, 6)
+    first = np.ascontiguousarray(sums[_IU.size:_IU.size + 6].T) if has_r else None
+    if extra_t is not None:
+        return second, first, sums[_IU.size + 6:]
+    return second, first
+
+
+def _link_moments_numpy(link, points_t, directions_t, weights, residuals, n_links, extra_t):
+    """:func:`link_moments_t` by numpy (the reference of the compiled version)."""
     n = link.shape[0]
     n_first = 0 if residuals is None else 6
     n_extra = 0 if extra_t is None else extra_t.shape[0]
@@ -331,7 +366,10 @@ def link_moments_t(link: np.ndarray, points_t: np.ndarray, directions_t: np.ndar
         np.multiply(wpsi, residuals, out=rows[_IU.size:_IU.size + 6])
     if extra_t is not None:
         rows[_IU.size + n_first:] = extra_t
-    sums = link_sums_t(link, rows, n_links)                                       # (K, L)
+    # Each link's rows added in row order from zero (the compiled code's sums, bit for bit).
+    sums_l = np.zeros((n_links, rows.shape[0]))
+    np.add.at(sums_l, link, rows.T)
+    sums = sums_l.T                                                               # (K, L)
     second = sums[:_IU.size].T[:, _FULL]                                          # (L, 6, 6)
     first = np.ascontiguousarray(sums[_IU.size:_IU.size + 6].T) if residuals is not None else None
     if extra_t is not None:

@@ -59,3 +59,28 @@ def test_pinhole_gradients_match_the_jacobian():
     uv, depth = cam.project_with_depth(x)
     np.testing.assert_allclose(pinhole_gradient_from_pixels_t(cam, uv.T, depth, grad.T).T,
                                expected, rtol=1e-10, atol=1e-8)
+
+
+def test_compiled_link_moments_equal_numpy_bit_for_bit(monkeypatch):
+    """The numba loop forms numpy's products and adds each link's in row order, as
+    ``numpy.add.at`` does: the same sums, whatever the order of the links."""
+    import tracker_core.fitting.motion as motion
+
+    rng = np.random.default_rng(4)
+    n = 3000
+    cases = (np.sort(rng.integers(0, SK.n_links, n)), rng.integers(0, SK.n_links, n),
+             np.concatenate([np.sort(rng.integers(0, SK.n_links, n // 2)) for _ in range(2)]))
+    x, d = rng.normal(0.0, 0.5, (3, n)), rng.normal(size=(3, n))
+    w, r, extra = rng.random(n), rng.normal(size=n), rng.normal(size=(6, n))
+    for link in cases:
+        for res, ext in ((r, extra), (None, None), (r, None)):
+            compiled = link_moments_t(link, x, d, w, res, SK.n_links, extra_t=ext)
+            with monkeypatch.context() as m:
+                m.setattr(motion, "_kernels", None)
+                reference = link_moments_t(link, x, d, w, res, SK.n_links, extra_t=ext)
+            assert len(compiled) == len(reference)
+            for a, b in zip(compiled, reference):
+                if b is None:
+                    assert a is None
+                else:
+                    np.testing.assert_array_equal(a, b)
