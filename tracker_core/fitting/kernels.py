@@ -25,11 +25,13 @@ arithmetic in plain loops:
   the backward term (:mod:`tracker_core.fitting.backward`), by a uniform grid, in place of a
   k-d tree (the same distances; about 5x faster at ~1,000 points).
 
-They are used for cameras **without distortion** only; the other cases keep the numpy/OpenCV code. The callers keep the parts that are
-matrix products (``camera.project_h`` of the vertices and the samples, the
-back-projection ``camera.steps_at_depth_t``) and the mask drawing (``cv2.convexHull`` +
-``cv2.fillConvexPoly``), so that every floating-point step is the numpy code's, in the
-same order: the results are the same bit for bit.
+The contour, force and matching kernels are used for cameras **without distortion** only
+(the link moments for every camera); the other cases keep the numpy/OpenCV code. The
+callers keep the parts that are matrix products (``camera.project_h`` of the vertices and
+the samples, the back-projection ``camera.steps_at_depth_t``) and the mask drawing
+(``cv2.convexHull`` + ``cv2.fillConvexPoly``), so that every floating-point step is the
+numpy code's, in the same order: the results are the same bit for bit (the backward
+matching's but for which of two equidistant points it picks).
 
 Compiled with ``cache=True``: the machine code is written to ``__pycache__`` next to this
 file on first use and loaded from there by later processes.
