@@ -295,16 +295,30 @@ def _floor_ms(rec, names: Sequence[str], frames: Sequence[int], config) -> tuple
     return 1e3 * total / n, 1e3 * cpu / n
 
 
-def run_case(case: SpeedCase, *, n_frames: int = RECORDING_FRAMES, track_frames: int | None = None,
-             config=None) -> SpeedRow:
-    """Track the case's scene with its cameras and backend, timing every stage."""
+@dataclass
+class _Prepared:
+    """A case after its start-up: the recording, its config and the state to time from."""
+
+    case: SpeedCase
+    rec: object
+    cfg: object
+    observer: object
+    state: object
+    names: tuple
+    cameras: list
+    sources: list
+    index: dict
+
+
+def prepare_case(case: SpeedCase, *, n_frames: int = RECORDING_FRAMES, config=None) -> _Prepared:
+    """Open the case's scene and run the tracker's start-up (untimed); the caller closes
+    ``prepared.rec``."""
     from tracker_core.recording import load_recording
     from tracker_core.synth.writer import load_ground_truth_poses
-    from tracker_core.tracking import TrackerConfig, expected_masks, track_step
+    from tracker_core.tracking import TrackerConfig
     from tracker_core.tracking.tracker import RecordingTracker
 
-    path = scene_recording(case.n_persons, case.width, case.height, n_frames)
-    rec = load_recording(path)
+    rec = load_recording(scene_recording(case.n_persons, case.width, case.height, n_frames))
     try:
         names = rec.rig.names[: case.n_cameras]
         base = config or TrackerConfig()
@@ -318,51 +332,90 @@ def run_case(case: SpeedCase, *, n_frames: int = RECORDING_FRAMES, track_frames:
                       divergence=replace(base.divergence, enabled=False))
         truth = load_ground_truth_poses(rec.ground_truth_poses)
         tracker = RecordingTracker(rec, cfg, n_persons=case.n_persons, init_poses=truth[0])
-        observer, state = tracker.observer, tracker.state
-        cameras = [rec.rig[n] for n in observer.camera_names]
-        sources = [rec.frames.sources[n] for n in names]
-        index = {n: k for k, n in enumerate(rec.rig.names)}
-        stages = dict.fromkeys((*FRAME_STAGES, "fit", "total", "cpu"), 0.0)
-        iterations = 0
-        timed = 0
-        with _timed_fit_stages() as timers:
-            last = rec.n_frames if track_frames is None else min(rec.n_frames, int(track_frames))
-            for i in range(last):
-                if i == WARMUP_FRAMES:
-                    stages = dict.fromkeys(stages, 0.0)
-                    timers.seconds = dict.fromkeys(timers.seconds, 0.0)
-                    timers.calls, iterations, timed = 0, 0, 0
-                t0, c0 = time.perf_counter(), time.process_time()
-                images: list = [None] * len(rec.rig)
-                for n, src in zip(names, sources):
-                    images[index[n]] = src.read(i)
-                decode = time.perf_counter() - t0
-                keep = expected_masks(state, cameras, cfg) if observer.static_masks else None
-                obs = observer.observe(i, images, decode_secs=decode, keep_masks=keep)
-                state, result = track_step(state, obs, cfg)
-                stages["total"] += time.perf_counter() - t0
-                stages["cpu"] += time.process_time() - c0
-                for s in (*FRAME_STAGES, "fit"):
-                    stages[s] += result.seconds.get(s, 0.0)
-                iterations += result.iterations
-                timed += 1
-        frames = list(range(WARMUP_FRAMES, last))
-        floor = _floor_ms(rec, names, frames, cfg)
-    finally:
+    except BaseException:
         rec.close()
+        raise
+    observer = tracker.observer
+    return _Prepared(case, rec, cfg, observer, tracker.state, tuple(names),
+                     [rec.rig[n] for n in observer.camera_names],
+                     [rec.frames.sources[n] for n in names],
+                     {n: k for k, n in enumerate(rec.rig.names)})
+
+
+def time_case(prep: _Prepared, *, track_frames: int | None = None) -> SpeedRow:
+    """Track the prepared case once from its start-up state, timing every stage, then time
+    its floor on the same frames (the tracking is deterministic: every call tracks the same)."""
+    from tracker_core.tracking import expected_masks, track_step
+
+    rec, cfg, observer, state = prep.rec, prep.cfg, prep.observer, prep.state
+    names, cameras, sources, index = prep.names, prep.cameras, prep.sources, prep.index
+    stages = dict.fromkeys((*FRAME_STAGES, "fit", "total", "cpu"), 0.0)
+    iterations = 0
+    timed = 0
+    with _timed_fit_stages() as timers:
+        last = rec.n_frames if track_frames is None else min(rec.n_frames, int(track_frames))
+        for i in range(last):
+            if i == WARMUP_FRAMES:
+                stages = dict.fromkeys(stages, 0.0)
+                timers.seconds = dict.fromkeys(timers.seconds, 0.0)
+                timers.calls, iterations, timed = 0, 0, 0
+            t0, c0 = time.perf_counter(), time.process_time()
+            images: list = [None] * len(rec.rig)
+            for n, src in zip(names, sources):
+                images[index[n]] = src.read(i)
+            decode = time.perf_counter() - t0
+            keep = expected_masks(state, cameras, cfg) if observer.static_masks else None
+            obs = observer.observe(i, images, decode_secs=decode, keep_masks=keep)
+            state, result = track_step(state, obs, cfg)
+            stages["total"] += time.perf_counter() - t0
+            stages["cpu"] += time.process_time() - c0
+            for s in (*FRAME_STAGES, "fit"):
+                stages[s] += result.seconds.get(s, 0.0)
+            iterations += result.iterations
+            timed += 1
+    frames = list(range(WARMUP_FRAMES, last))
+    floor = _floor_ms(rec, names, frames, cfg)
     frame_ms = {k: 1e3 * v / timed for k, v in stages.items()}
     # Fit-iteration calls per camera: projections / cameras (measure_residual included).
     n_iter = max(1, timers.calls // max(1, len(names)))
     per_iter = {k: 1e3 * v / n_iter for k, v in timers.seconds.items()}
     per_iter["update"] = max(0.0, 1e3 * stages["fit"] / n_iter - sum(per_iter.values()))
-    return SpeedRow(case, timed, frame_ms, per_iter, iterations / timed,
+    return SpeedRow(prep.case, timed, frame_ms, per_iter, iterations / timed,
                     1e3 / frame_ms["total"], floor[0], floor_cpu_ms=floor[1])
+
+
+def median_row(rows: Sequence[SpeedRow]) -> SpeedRow:
+    """One row from several timings of the same case: every figure the median over them
+    (``fps`` from the median total), ``n_frames`` their sum."""
+    if len(rows) == 1:
+        return rows[0]
+    first = rows[0]
+
+    def med(values) -> float:
+        return float(np.median(np.asarray(list(values), dtype=np.float64)))
+
+    frame_ms = {k: med(r.frame_ms[k] for r in rows) for k in first.frame_ms}
+    iteration_ms = {k: med(r.iteration_ms[k] for r in rows) for k in first.iteration_ms}
+    return SpeedRow(first.case, sum(r.n_frames for r in rows), frame_ms, iteration_ms,
+                    med(r.iterations for r in rows), 1e3 / frame_ms["total"],
+                    med(r.floor_ms for r in rows), floor_cpu_ms=med(r.floor_cpu_ms for r in rows))
+
+
+def run_case(case: SpeedCase, *, n_frames: int = RECORDING_FRAMES, track_frames: int | None = None,
+             config=None, rounds: int = 1) -> SpeedRow:
+    """Track the case's scene with its cameras and backend ``rounds`` times, timing every
+    stage; the median row (:func:`median_row`)."""
+    prep = prepare_case(case, n_frames=n_frames, config=config)
+    try:
+        return median_row([time_case(prep, track_frames=track_frames) for _ in range(rounds)])
+    finally:
+        prep.rec.close()
 
 
 def run_speed_benchmark(quick: bool, *, cases: Sequence[SpeedCase] | None = None,
                         n_frames: int | None = None, track_frames: int | None = None,
-                        config=None, progress=None, on_row=None) -> list[SpeedRow]:
-    """Run the benchmark cases one after another in this process.
+                        config=None, progress=None, on_row=None, rounds: int = 1) -> list[SpeedRow]:
+    """Run the benchmark cases in this process, ``rounds`` times interleaved.
 
     Parameters
     ----------
@@ -376,9 +429,15 @@ def run_speed_benchmark(quick: bool, *, cases: Sequence[SpeedCase] | None = None
         ``QUICK_TRACKED`` or ``FULL_TRACKED``, at most ``n_frames``).
     config : TrackerConfig, keyword-only, optional
     progress : callable(str), keyword-only, optional
-        Called with a line after each case.
+        Called with a line after each case's first timing.
     on_row : callable(list of SpeedRow), keyword-only, optional
-        Called with the rows so far after each case (e.g. to save a partial table).
+        Called with the rows so far after each case's first timing (e.g. to save a partial
+        table).
+    rounds : int, keyword-only
+        Every case is started up once and timed ``rounds`` times, a round being one timing
+        of every case in turn; each row is the median over the rounds (:func:`median_row`).
+        A slow spell of a shared machine then lands in one round of the cases it overlaps
+        instead of in all of one case's timings, and the median drops it.
 
     Returns
     -------
@@ -390,21 +449,40 @@ def run_speed_benchmark(quick: bool, *, cases: Sequence[SpeedCase] | None = None
     cases = list(cases) if cases is not None else (quick_cases() if quick else full_cases())
     n_frames = n_frames or RECORDING_FRAMES
     track_frames = track_frames or (QUICK_TRACKED if quick else FULL_TRACKED)
-    rows = []
+    rounds = max(1, int(rounds))
     from tracker_core.errors import FieldtrackError
 
-    for case in cases:
-        try:
-            row = run_case(case, n_frames=n_frames, track_frames=track_frames, config=config)
-        except FieldtrackError as exc:
-            row = SpeedRow(case, note=f"failed: {exc}"[:100])
-        rows.append(row)
-        if on_row is not None:
-            on_row(list(rows))
-        if progress is not None:
-            progress(f"{case.n_cameras} cam x {case.n_persons} person(s) {case.size} "
-                     f"{case.backend}: {row.fps_cpu:.1f} fps one core, {row.fps:.1f} wall")
-    return rows
+    preps: list[_Prepared | None] = []
+    timings: list[list[SpeedRow]] = []
+    try:
+        for case in cases:
+            try:
+                prep = prepare_case(case, n_frames=n_frames, config=config)
+                timings.append([time_case(prep, track_frames=track_frames)])
+            except FieldtrackError as exc:
+                prep = None
+                timings.append([SpeedRow(case, note=f"failed: {exc}"[:100])])
+            preps.append(prep)
+            if rounds == 1 and prep is not None:
+                prep.rec.close()
+                preps[-1] = None
+            row = timings[-1][0]
+            if on_row is not None:
+                on_row([t[0] for t in timings])
+            if progress is not None:
+                progress(f"{case.n_cameras} cam x {case.n_persons} person(s) {case.size} "
+                         f"{case.backend}: {row.fps_cpu:.1f} fps one core, {row.fps:.1f} wall")
+        for r in range(1, rounds):
+            for prep, rows in zip(preps, timings):
+                if prep is not None:
+                    rows.append(time_case(prep, track_frames=track_frames))
+            if progress is not None:
+                progress(f"round {r + 1} of {rounds} timed")
+    finally:
+        for prep in preps:
+            if prep is not None:
+                prep.rec.close()
+    return [median_row(rows) for rows in timings]
 
 
 @dataclass(frozen=True)
@@ -580,6 +658,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"frames per synthetic recording (default {RECORDING_FRAMES})")
     p.add_argument("--track-frames", type=int, default=None,
                    help=f"frames tracked per case (default {QUICK_TRACKED} quick, {FULL_TRACKED} full)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="time every case this many times, interleaved, and report medians "
+                        "(default 3; a slow spell of a shared machine then lands in one round)")
     p.add_argument("--out", type=Path, default=None, help="also write the table to this file")
 
 
@@ -601,6 +682,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parse(argv)
     t0 = time.perf_counter()
     rows = run_speed_benchmark(args.quick, n_frames=args.frames, track_frames=args.track_frames,
+                               rounds=args.rounds,
                                progress=lambda s: print("  " + s, file=sys.stderr, flush=True),
                                on_row=(lambda rs: args.out.write_text(
                                    format_speed_table(rs) + "\n\n(partial)\n", encoding="utf-8"))
@@ -608,7 +690,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     sizes = [(640, 480)] if args.quick else list(SIZES)
     fields = [run_field_comparison(w, h, n_frames=args.frames or RECORDING_FRAMES) for w, h in sizes]
     table = format_speed_table(rows) + "\n\n" + format_field_table(fields)
-    table += f"\n\n{'quick' if args.quick else 'full'} run, one thread, {time.perf_counter() - t0:.0f} s"
+    table += (f"\n\n{'quick' if args.quick else 'full'} run, one thread, {args.rounds} "
+              f"round(s) (medians), {time.perf_counter() - t0:.0f} s")
     print(table)
     if args.out:
         args.out.write_text(table + "\n", encoding="utf-8")

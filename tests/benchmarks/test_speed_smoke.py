@@ -47,6 +47,32 @@ def test_one_tiny_case_gives_a_complete_row_and_table(tmp_path, monkeypatch):
     assert len(cells) == len(speed.HEADER)
 
 
+@pytest.mark.slow
+def test_rounds_time_every_case_again_and_take_medians(tmp_path, monkeypatch):
+    monkeypatch.setenv("FIELDTRACK_CACHE", str(tmp_path / "cache"))
+    speed = _speed()
+    case = speed.SpeedCase(n_cameras=1, n_persons=1, width=320, height=240, backend="edt")
+    rows = speed.run_speed_benchmark(True, cases=[case], n_frames=5, rounds=2)
+    assert len(rows) == 1 and rows[0].n_frames == 2 * (5 - speed.WARMUP_FRAMES)
+    assert all(math.isfinite(v) and v >= 0 for v in rows[0].frame_ms.values())
+
+
+def test_median_row_takes_every_figure_over_the_rounds():
+    speed = _speed()
+    case = speed.SpeedCase(2, 1, 640, 480)
+
+    def row(total, fit, it, floor):
+        return speed.SpeedRow(case, 10, {"total": total, "fit": fit, "cpu": total},
+                              {"update": it}, it, 1e3 / total, floor, floor_cpu_ms=floor)
+
+    med = speed.median_row([row(100.0, 50.0, 9.0, 20.0), row(400.0, 300.0, 11.0, 80.0),
+                            row(120.0, 60.0, 10.0, 22.0)])
+    assert med.frame_ms == {"total": 120.0, "fit": 60.0, "cpu": 120.0}
+    assert med.iteration_ms == {"update": 10.0} and med.iterations == 10.0
+    assert med.fps == pytest.approx(1e3 / 120.0) and med.floor_cpu_ms == 22.0
+    assert med.n_frames == 30
+
+
 def test_case_lists_cover_the_grid():
     speed = _speed()
     full = speed.full_cases()
@@ -72,7 +98,9 @@ def test_bench_speed_parser_builds_the_single_threaded_command():
     add_speed_parser(sub)
     args = parser.parse_args(["speed", "--quick", "--frames", "12"])
     cmd = speed_command(args)
-    assert cmd[1].endswith("benchmarks/speed.py") and cmd[2:] == ["--quick", "--frames", "12"]
+    assert cmd[1].endswith("benchmarks/speed.py")
+    assert cmd[2:] == ["--quick", "--frames", "12"]
+    assert speed_command(parser.parse_args(["speed", "--rounds", "1"]))[2:] == ["--rounds", "1"]
     assert set(SINGLE_THREAD_ENV.values()) == {"1"}
 
 

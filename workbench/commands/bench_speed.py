@@ -3,9 +3,11 @@
 Runs ``benchmarks/speed.py`` (the logic; see its docstring for what each column means) in a
 subprocess with ``OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1`` set before
 numpy is imported, and ``cv2.setNumThreads(1)``. ``--quick`` runs a representative subset
-(a few minutes); without it, the full grid (1/2/4/8 cameras x 1/2/4 persons x 320x240 /
-640x480 / 1280x960, every distance-field backend; ~10-15 min once the synthetic recordings
-are cached under ``~/.cache/fieldtrack``).
+(about 6 minutes with the default 3 rounds); without it, the full grid (1/2/4/8 cameras x
+1/2/4 persons x 320x240 / 640x480 / 1280x960, every distance-field backend; about 30 min
+with one round, ``--rounds 1``, once the synthetic recordings are cached under
+``~/.cache/fieldtrack``). ``--rounds K`` times every case K times, interleaved, and reports
+medians.
 
 Hooked into ``fieldtrack bench`` by ``add_speed_parser(bench_sub)`` in
 ``workbench/commands/bench.py``.
@@ -36,6 +38,8 @@ def speed_command(args: argparse.Namespace) -> list[str]:
         cmd += ["--frames", str(args.frames)]
     if args.track_frames is not None:
         cmd += ["--track-frames", str(args.track_frames)]
+    if args.rounds is not None:
+        cmd += ["--rounds", str(args.rounds)]
     if args.out is not None:
         cmd += ["--out", str(args.out)]
     return cmd
@@ -63,6 +67,9 @@ def add_speed_parser(bench_subparsers: argparse._SubParsersAction) -> argparse.A
                    help="frames per synthetic recording (default 30)")
     p.add_argument("--track-frames", type=int, default=None,
                    help="frames tracked per case (default 30 quick, 16 full)")
+    p.add_argument("--rounds", type=int, default=None,
+                   help="time every case this many times, interleaved, and report medians "
+                        "(default 3)")
     p.add_argument("--out", type=Path, default=None, help="also write the table to this file")
     p.set_defaults(run=run_speed)
     return p
