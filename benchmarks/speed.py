@@ -23,8 +23,11 @@ scene has 8 cameras; a case with n cameras uses the first n (decoding only those
 
 Run from the repository root::
 
-    python benchmarks/speed.py --quick      # 11 cases x 28 timed frames
-    python benchmarks/speed.py              # full grid: 48 cases x 14 timed frames
+    python benchmarks/speed.py --quick      # 11 cases x 28 timed frames x 3 rounds
+    python benchmarks/speed.py --rounds 1   # full grid: 48 cases x 14 timed frames, once
+
+Every case is started up once and timed ``--rounds`` times (default 3), a round timing every
+case in turn; each figure is the median over the rounds (:func:`run_speed_benchmark`).
 
 The full grid is every camera count x person count x size with coarse-to-fine, plus the
 other two backends end to end with 2 and 4 cameras x 1 person at every size; the field
