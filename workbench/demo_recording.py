@@ -49,9 +49,10 @@ def demo_recording_path(config: SynthConfig = DEMO_CONFIG) -> Path:
     return cache_root() / f"{config.name or 'recording'}-{config_key(config)}"
 
 
-TRACK_VERSION = 2
+TRACK_VERSION = 3
 """Bumped when the tracker's code changes what the demo track would be (2: the backward term,
-segment lengths and the front-or-back choice of December 2026)."""
+segment lengths and the front-or-back choice of December 2026; 3: the compiled link moments,
+which sum in another order)."""
 
 
 def demo_track_path(recording: Path) -> Path:
