@@ -49,7 +49,7 @@ def demo_recording_path(config: SynthConfig = DEMO_CONFIG) -> Path:
     return cache_root() / f"{config.name or 'recording'}-{config_key(config)}"
 
 
-TRACK_VERSION = 3
+TRACK_VERSION = 4
 """Bumped when the tracker's code changes what the demo track would be (2: the backward term,
 segment lengths and the front-or-back choice of December 2026; 3: the compiled link moments,
 which sum in another order)."""

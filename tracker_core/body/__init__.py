@@ -20,6 +20,7 @@ from tracker_core.body.kinematics import Kinematics, forward_kinematics, joint_a
 from tracker_core.body.markers import MARKER_NAMES, MARKER_SPECS, MarkerSpec, marker_offsets
 from tracker_core.body.mesh import BodyMesh, build_body_mesh
 from tracker_core.body.pose import Pose, load_poses_json, save_poses_json
+from tracker_core.body.symmetry import front_back_mirror, sagittal_mirror_angles
 from tracker_core.body.skeleton import (
     DEFAULT_SKELETON,
     DOF_KINDS,
@@ -36,7 +37,7 @@ __all__ = [
     "DEFAULT_HEIGHT", "DEFAULT_SKELETON", "DOF_KINDS", "FIELD_NAMES", "MARKER_NAMES",
     "MARKER_SPECS", "PAPER_DOFS", "PAPER_JOINTS", "PAPER_LINKS", "BodyDimensions", "BodyMesh",
     "DofSpec", "JointSpec", "Kinematics", "LinkSpec", "MarkerSpec", "Pose", "Skeleton",
-    "build_body_mesh", "forward_kinematics", "joint_axes_world", "load_dimensions",
+    "build_body_mesh", "forward_kinematics", "front_back_mirror", "joint_axes_world", "load_dimensions",
     "load_poses_json", "marker_offsets", "rest_joint_offsets", "rest_landmarks",
-    "rest_link_origins", "save_dimensions", "save_poses_json",
+    "rest_link_origins", "sagittal_mirror_angles", "save_dimensions", "save_poses_json",
 ]

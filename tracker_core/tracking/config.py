@@ -359,11 +359,22 @@ class InitConfig:
         How far an alternative must face from the chosen candidate, degrees.
     max_alternatives : int
         Most alternatives kept per person.
+    mirror_alternative : bool
+        Beyond the paper: with no direction of travel, the chosen start's front/back mirror
+        (:func:`~tracker_core.body.symmetry.front_back_mirror` of its short fit, fitted as
+        briefly again) is the first alternative, whatever it scores. The short fits from a
+        45-degree grid of yaws rarely put the right facing within ``alternative_margin`` of
+        a wrong one that fits its stride better (the sitting clip's second rendering: the
+        best candidate facing the right way scored 27% worse), while the mirror of the
+        chosen fit has nearly its outline; only the motion that follows tells them apart.
     hypothesis_frames : int
         :class:`~tracker_core.tracking.RecordingTracker` tracks the chosen start and each
         alternative over the first this many frames and keeps the one whose sampled frames
         (``body.length_frames`` of them, at least 3) match the silhouettes best; 0 keeps
         the first frame's choice. Offline only, and not with an adaptive background.
+        Two seconds, because only motion tells a start from its front/back mirror: on the
+        sitting clip the wrong facing scored 2.45 against 2.60 px over the first 30 frames
+        (the person only starts to sit at frame 17), and 3.60 against 2.71 over 60.
     """
 
     postures: tuple[str, ...] = _POSTURES
@@ -380,7 +391,8 @@ class InitConfig:
     alternative_margin: float = 0.05
     alternative_min_turn_deg: float = 90.0
     max_alternatives: int = 2
-    hypothesis_frames: int = 30
+    mirror_alternative: bool = True
+    hypothesis_frames: int = 60
 
     def __post_init__(self) -> None:
         s = "InitConfig"
@@ -393,6 +405,8 @@ class InitConfig:
             value = getattr(self, name)
             _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= 0,
                    name, value, "an integer >= 0")
+        _check(s, isinstance(self.mirror_alternative, bool), "mirror_alternative",
+               self.mirror_alternative, "true or false")
         object.__setattr__(self, "postures", tuple(self.postures))
         _check(s, len(self.postures) >= 1 and all(p in _POSTURES for p in self.postures),
                "postures", self.postures, f"a non-empty list among {', '.join(_POSTURES)}")

@@ -20,6 +20,10 @@ Automatically (:func:`initialise`), per frame:
    person's model alone), by :func:`symmetric_score`; then calibrate the girths on it
    (:func:`~tracker_core.tracking.girths.calibrate_girths`) and choose again with them (see
    :func:`initialise` for why twice).
+   Beside the choice, **alternatives** to try over the next frames
+   (``InitResult.alternatives``): with no direction of travel, the chosen fit's front/back
+   mirror (``InitConfig.mirror_alternative``), and any candidate facing far from it that
+   scores almost as well (``InitConfig.alternative_*``).
 4. **Refine** every person together: ``girth_rounds`` rounds of girth updates and fits of
    ``refine_iterations`` iterations.
 """
@@ -39,6 +43,7 @@ from tracker_core.body import (
     Pose,
     Skeleton,
     forward_kinematics,
+    front_back_mirror,
     load_dimensions,
     load_poses_json,
     rest_landmarks,
@@ -403,7 +408,14 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
             cands = [Candidate(c.posture, c.yaw, recal[c.posture], c.pose) for c in cands]
             best, fits, scores = _rank(skeleton, cands, views, observations, config)
             spent += sum(f.iterations for f in fits)
-        alternatives.append(_alternatives(fits, cands, scores, best, config))
+        mirror = None
+        if config.init.mirror_alternative and hint is None and config.init.max_alternatives:
+            short = replace(config.fit, max_iterations=config.init.candidate_iterations)
+            flipped = front_back_mirror(skeleton, fits[best].poses[0])
+            fit = fit_frame(skeleton, (cands[best].model,), observations, (flipped,), short)
+            spent += fit.iterations
+            mirror = (fit.poses[0], cands[best].model)
+        alternatives.append(_alternatives(fits, cands, scores, best, config, mirror=mirror))
         chosen_poses.append(fits[best].poses[0])
         chosen_models.append(cands[best].model)
         postures.append(cands[best].posture)
@@ -432,15 +444,23 @@ def _facing(pose: Pose) -> float:
     return math.atan2(forward[1], forward[0])
 
 
-def _alternatives(fits, cands, scores, best: int, config: TrackerConfig
+def _alternatives(fits, cands, scores, best: int, config: TrackerConfig, *,
+                  mirror: tuple[Pose, BodyModel] | None = None
                   ) -> tuple[tuple[Pose, BodyModel], ...]:
-    """The candidates kept besides ``best`` (``InitConfig.alternative_*``), best first."""
+    """The starts kept besides ``best``: ``mirror`` (the chosen fit's front/back mirror,
+    ``InitConfig.mirror_alternative``) first when given, then the candidates of
+    ``InitConfig.alternative_*``, best first."""
     ic = config.init
     if ic.max_alternatives == 0 or not math.isfinite(scores[best]):
         return ()
     chosen = _facing(fits[best].poses[0])
     out: list[tuple[Pose, BodyModel]] = []
     facings = [chosen]
+    if mirror is not None:
+        out.append(mirror)
+        facings.append(_facing(mirror[0]))
+        if len(out) == ic.max_alternatives:
+            return tuple(out)
     for i in sorted(range(len(scores)), key=lambda k: scores[k]):
         if i == best or not scores[i] <= scores[best] * (1.0 + ic.alternative_margin):
             continue

@@ -691,10 +691,13 @@ class RecordingTracker:
                            f"{self.lengths.score_px:.2f} px)")
         return "; ".join(parts)
 
-    def _scout(self, state: TrackState, span: int, picks) -> list[SampledFrame]:
-        """Track frames ``[start, span)`` from ``state`` (nothing is kept but the frames in
-        ``picks``, with their observations and poses)."""
-        rec, observer, cfg = self.recording, self.observer, self.config
+    def _scout(self, state: TrackState, span: int, picks,
+               config: TrackerConfig | None = None) -> list[SampledFrame]:
+        """Track frames ``[start, span)`` from ``state`` with ``config`` (default the
+        tracker's); nothing is kept but the frames in ``picks``, with their observations and
+        poses."""
+        rec, observer = self.recording, self.observer
+        cfg = self.config if config is None else config
         cameras = [rec.rig[n] for n in observer.camera_names]
         sampled = []
         for i in range(self.start, span):
@@ -712,8 +715,14 @@ class RecordingTracker:
         """Track the first frame's choice and every alternative start
         (``InitResult.alternatives``) over ``init.hypothesis_frames`` frames; keep the one
         whose sampled frames match the silhouettes best (:func:`frames_score`). Returns the
-        kept start's sampled frames."""
+        kept start's sampled frames.
+
+        The starts are tracked without re-detection (``DivergenceConfig.redetect_factor``):
+        a start facing the wrong way would be turned round part way and then score as well
+        as the right one over the frames after (the sitting clip's third rendering did).
+        """
         cfg = self.config
+        scout = replace(cfg, divergence=replace(cfg.divergence, redetect_factor=0.0))
         span = min(self.stop, self.start + cfg.init.hypothesis_frames)
         picks = self._picks(span, max(3, cfg.body.length_frames))
         states = [self.state]
@@ -723,7 +732,7 @@ class RecordingTracker:
                 bodies = base_bodies[:p] + (model,) + base_bodies[p + 1:]
                 poses = base_poses[:p] + (pose,) + base_poses[p + 1:]
                 states.append(initial_state(self.skeleton, bodies, poses, fps=self.recording.fps))
-        runs = [self._scout(s, span, picks) for s in states]
+        runs = [self._scout(s, span, picks, scout) for s in states]
         scores = [frames_score(self.skeleton, s.bodies, run, cfg) for s, run in zip(states, runs)]
         scores = [sc if math.isfinite(sc) else math.inf for sc in scores]
         best = int(np.argmin(scores))

@@ -168,6 +168,21 @@ def test_a_walker_caught_mid_stride_starts_with_both_feet_in_place(walk):
     assert np.linalg.norm(feet[0] - feet[1]) > 0.3  # the clip does start mid-stride
 
 
+@pytest.mark.slow
+def test_without_a_direction_of_travel_the_mirrored_start_is_the_first_alternative(walk):
+    rec, observer, truth = walk
+    obs = observer.observe(0, rec.frames.frame(0))
+    result = initialise(SK, obs, 1, TrackerConfig())
+    chosen = matrix_from_rotvec(result.poses[0].root_rotvec)[:2, 0]
+    mirrored = matrix_from_rotvec(result.alternatives[0][0][0].root_rotvec)[:2, 0]
+    turn = math.degrees(math.acos(np.clip(chosen @ mirrored / np.linalg.norm(chosen)
+                                          / np.linalg.norm(mirrored), -1, 1)))
+    assert turn > 140  # half a turn, less what the short fits moved either
+    off = replace(TrackerConfig(), init=replace(TrackerConfig().init, mirror_alternative=False,
+                                               alternative_margin=0.0))
+    assert initialise(SK, obs, 1, off).alternatives == ((),)
+
+
 def test_nobody_in_view_is_a_clear_error(walk):
     rec, observer, _ = walk
     plates = [rec.background(n) for n in rec.rig.names]
@@ -214,6 +229,23 @@ def test_alternatives_are_near_ties_facing_far_from_the_choice():
     assert [a[1] for a in _alternatives(fits, cands, scores, 0, one)] == ["model 5"]
     none = replace(cfg, init=replace(cfg.init, alternative_margin=0.005))
     assert _alternatives(fits, cands, scores, 0, none) == ()
+
+
+def test_the_front_back_mirror_comes_first_and_counts_towards_the_most_kept():
+    from types import SimpleNamespace
+    from tracker_core.tracking.initialise import _alternatives
+    yaws = [0.0, 180.0, 45.0, 175.0, 90.0, -90.0]
+    scores = [2.00, 2.05, 2.01, 2.06, 2.30, 2.02]
+    fits = [SimpleNamespace(poses=(_facing_pose(y),)) for y in yaws]
+    cands = [SimpleNamespace(model=f"model {i}") for i in range(len(yaws))]
+    cfg = TrackerConfig()
+    mirror = (_facing_pose(178.0), "mirror")
+    # The mirror first whatever it scores; then -90 (2.02), 90 degrees from both 0 and 178;
+    # 180 and 175 face too close to the mirror.
+    alts = _alternatives(fits, cands, scores, 0, cfg, mirror=mirror)
+    assert [a[1] for a in alts] == ["mirror", "model 5"]
+    one = replace(cfg, init=replace(cfg.init, max_alternatives=1))
+    assert [a[1] for a in _alternatives(fits, cands, scores, 0, one, mirror=mirror)] == ["mirror"]
 
 
 @pytest.mark.slow
