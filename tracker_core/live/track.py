@@ -11,6 +11,15 @@ on :class:`~tracker_core.live.sources.LiveFrames` instead of a recording:
    tracker does (a silhouette alone hardly tells front from back: without it the demo walk
    starts facing backwards). While nobody can be located, the frame is *skipped* and the next
    one tried.
+   **Front or back.** When the initialisation kept alternative starts (a person who does
+   not walk off: ``InitResult.alternatives``, the front/back mirror among them), each is
+   tracked beside the chosen one, on the same frames and without re-detection, for
+   ``InitConfig.hypothesis_frames`` source frames; every third of those frames is scored
+   (:func:`~tracker_core.tracking.proportions.frames_score`, the offline tracker's test).
+   The results meanwhile are the chosen start's; at the end the best-scoring start goes
+   on, and that frame's ``event`` says which (``start: alternative 1 kept over 60 frames
+   (scores ...)``): a live track cannot go back, so the switch is a jump. It costs one
+   more fit per alternative per frame while it lasts, paid in dropped frames.
 2. Then, frame after frame: take the newest frame of every source, observe it and
    ``track_step`` it. Frames that arrive while the tracker is busy (initialising included)
    are overwritten by newer ones in :class:`~tracker_core.live.sources.LiveSource` and
@@ -63,11 +72,15 @@ from tracker_core.tracking.initialise import InitResult, initialise
 from tracker_core.tracking.locate import locate_people
 from tracker_core.tracking.observe import FrameObservation, Observer
 from tracker_core.tracking.outputs import OutputPaths, diagnostics_rows, write_outputs
+from tracker_core.tracking.proportions import SampledFrame, frames_score
 from tracker_core.tracking.tracker import (
     FrameResult,
     TrackState,
+    alternative_states,
     expected_masks,
     initial_state,
+    scouting_config,
+    start_note,
     state_from_poses,
     track_step,
     travel_headings,
@@ -241,6 +254,11 @@ class LiveTracker:
         The automatic initialisation (None with ``init_poses`` or before it ran).
     init_seconds : float
         Time the initialisation computed, seconds (waiting for the look-ahead frame left out).
+    hypothesis_scores : tuple of float
+        Once the starts have been compared (module docstring), the score of each (the
+        chosen one's first), px; empty when there was nothing to compare.
+    hypothesis : int
+        Index into ``hypothesis_scores`` of the start that went on.
     """
 
     def __init__(self, frames: LiveFrames, observer: Observer, config: TrackerConfig, *,
@@ -286,6 +304,8 @@ class LiveTracker:
         self._t_start: float | None = None
         self._t_end: float | None = None
         self._waited = 0.0  # seconds of the current frame spent waiting for the look-ahead frame
+        self.hypothesis_scores: tuple[float, ...] = ()
+        self.hypothesis = 0
 
     # ----- taking frames ----------------------------------------------------------------------
     def _out_of_time(self) -> bool:
@@ -370,6 +390,62 @@ class LiveTracker:
                               fps=self.source_fps)
         return state, frame, obs
 
+    # ----- front or back -----------------------------------------------------------------------
+    def _rivals(self, state: TrackState) -> list[TrackState]:
+        """The alternative starts to track beside ``state`` (module docstring), or none.
+
+        They keep ``state``'s models (calibrated on the chosen start): the frames tracked
+        before a switch are already out, and one model per person keeps their markers
+        consistent in the outputs."""
+        ic = self.config.init
+        if (self.init is None or ic.hypothesis_frames < 2 or not any(self.init.alternatives)
+                or (self.observer.static_masks and not self.observer.repeatable)):
+            return []
+        return [replace(s, bodies=state.bodies)
+                for s in alternative_states(self.skeleton, state, self.init, self.source_fps)[1:]]
+
+    def _race(self, race: dict, index: int, frame: LiveFrame, obs: FrameObservation,
+              state: TrackState, result: FrameResult) -> tuple[TrackState, FrameResult]:
+        """Step the rival starts of ``race`` on this frame, score every third frame, and at
+        the end of the window go on with the best start; returns the state and result to
+        go on with (the result's ``event`` notes the outcome)."""
+        cfg = race["config"]
+        samples = race["samples"]
+        scored = race["frames"] % 3 == 0
+        race["frames"] += 1
+        rivals, rival_results = [], []
+        for k, rival in enumerate(race["rivals"]):
+            rival = replace(rival, fps=state.fps)
+            # Each start's own static-clutter masks; without clutter the views are the same.
+            seen = self._observe(index, frame, rival) if self.observer.static_masks else obs
+            rival, rival_result = track_step(rival, seen, cfg)
+            rivals.append(rival)
+            rival_results.append(rival_result)
+            if scored:
+                samples[k + 1].append(frames_score(self.skeleton, rival.bodies,
+                                                   [SampledFrame(seen, rival_result.poses)],
+                                                   self.config))
+        race["rivals"] = rivals
+        if scored:
+            samples[0].append(frames_score(self.skeleton, state.bodies,
+                                           [SampledFrame(obs, result.poses)], self.config))
+        span = frame.sequences[0] - race["start"] + 1
+        if span < self.config.init.hypothesis_frames:
+            return state, result
+        scores = [float(np.nanmean(v)) if v and np.isfinite(v).any() else math.inf
+                  for v in samples]
+        best = int(np.argmin(scores))
+        self.hypothesis_scores, self.hypothesis = tuple(scores), best
+        race.clear()
+        note = start_note(scores, best, span)
+        if best > 0:
+            state, theirs = rivals[best - 1], rival_results[best - 1]
+            result = replace(result, poses=theirs.poses, iterations=theirs.iterations,
+                             residual_px=theirs.residual_px,
+                             residual_per_camera=theirs.residual_per_camera,
+                             reinitialised=theirs.reinitialised, event=theirs.event)
+        return state, replace(result, event="; ".join(e for e in (note, result.event) if e))
+
     # ----- the loop ---------------------------------------------------------------------------
     def _observe(self, index: int, frame: LiveFrame, state: TrackState | None) -> FrameObservation:
         keep = None
@@ -390,6 +466,7 @@ class LiveTracker:
         state: TrackState | None = None
         last_seq = (0,) * len(self.frames.sources)
         index = 0
+        race: dict = {}
         while True:
             t0 = time.perf_counter()
             frame = self._next()
@@ -411,12 +488,19 @@ class LiveTracker:
                     continue
                 state, frame, obs = started
                 self.bodies = state.bodies
+                rivals = self._rivals(state)
+                if rivals:
+                    race = {"rivals": rivals, "start": frame.sequences[0], "frames": 0,
+                            "samples": [[] for _ in range(len(rivals) + 1)],
+                            "config": scouting_config(self.config)}
                 init_secs = self.init_seconds = time.perf_counter() - t1 - self._waited
             else:
                 obs = self._observe(index, frame, state)
             if index > 0:  # the tracked frames' own rate, for speeds and headings
                 state = replace(state, fps=self.source_fps / max(1, frame.sequences[0] - last_seq[0]))
             state, result = track_step(state, obs, self.config)
+            if race:
+                state, result = self._race(race, index, frame, obs, state, result)
             if init_secs:
                 result = replace(result, seconds={**result.seconds,
                                                   "init": result.seconds.get("init", 0.0) + init_secs})

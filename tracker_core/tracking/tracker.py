@@ -58,6 +58,9 @@ from tracker_core.tracking.recover import recover_limbs
 
 __all__ = [
     "FrameResult",
+    "alternative_states",
+    "scouting_config",
+    "start_note",
     "RecordingTracker",
     "TrackState",
     "Tracker",
@@ -520,6 +523,35 @@ def length_calibration_applies(config: TrackerConfig, observer: Observer, n_fram
             and min(n_frames, bc.length_span_frames) >= 2)
 
 
+def alternative_states(skeleton: Skeleton, state: TrackState, init, fps: float) -> list[TrackState]:
+    """The chosen start ``state`` then one state per alternative of ``init`` (an
+    :class:`~tracker_core.tracking.initialise.InitResult`): that person's alternative pose
+    and model, every other person as chosen."""
+    states = [state]
+    base_bodies, base_poses = state.bodies, state.poses
+    for p, options in enumerate(init.alternatives):
+        for pose, model in options:
+            bodies = base_bodies[:p] + (model,) + base_bodies[p + 1:]
+            poses = base_poses[:p] + (pose,) + base_poses[p + 1:]
+            states.append(initial_state(skeleton, bodies, poses, fps=fps))
+    return states
+
+
+def scouting_config(config: TrackerConfig) -> TrackerConfig:
+    """``config`` without re-detection, for tracking rival starts against each other: a
+    start facing the wrong way would be turned round part way and then score as well as the
+    right one over the frames after (the sitting clip's third rendering did)."""
+    return replace(config, divergence=replace(config.divergence, redetect_factor=0.0))
+
+
+def start_note(scores: Sequence[float], kept: int, frames: int) -> str:
+    """What ``FrameResult.event`` says of the starts compared (``scores`` px, the chosen
+    start's first) and the one ``kept``."""
+    which = "the first frame's choice" if kept == 0 else f"alternative {kept}"
+    return (f"start: {which} kept over {frames} frames (scores "
+            + ", ".join(f"{s:.2f}" for s in scores) + " px)")
+
+
 def travel_headings(first: Sequence, then: Sequence, seconds: float,
                     config: TrackerConfig) -> list[float | None]:
     """Direction of travel (yaw, radians) of each person located in ``first`` and, ``seconds``
@@ -678,11 +710,8 @@ class RecordingTracker:
         ``event``: the start kept among the alternatives, and the calibrated lengths."""
         parts = []
         if len(self.hypothesis_scores) > 1:
-            scores = ", ".join(f"{s:.2f}" for s in self.hypothesis_scores)
-            which = "the first frame's choice" if self.hypothesis == 0 else \
-                f"alternative {self.hypothesis}"
-            parts.append(f"start: {which} kept over {self.config.init.hypothesis_frames} "
-                         f"frames (scores {scores} px)")
+            parts.append(start_note(self.hypothesis_scores, self.hypothesis,
+                                    self.config.init.hypothesis_frames))
         if self.lengths is not None:
             changed = [f"{g} {f:.2f}" for fs in self.lengths.factors for g, f in fs.items()
                        if abs(f - 1.0) > 1e-9]
@@ -717,21 +746,13 @@ class RecordingTracker:
         whose sampled frames match the silhouettes best (:func:`frames_score`). Returns the
         kept start's sampled frames.
 
-        The starts are tracked without re-detection (``DivergenceConfig.redetect_factor``):
-        a start facing the wrong way would be turned round part way and then score as well
-        as the right one over the frames after (the sitting clip's third rendering did).
+        The starts are tracked without re-detection (:func:`scouting_config`).
         """
         cfg = self.config
-        scout = replace(cfg, divergence=replace(cfg.divergence, redetect_factor=0.0))
+        scout = scouting_config(cfg)
         span = min(self.stop, self.start + cfg.init.hypothesis_frames)
         picks = self._picks(span, max(3, cfg.body.length_frames))
-        states = [self.state]
-        base_bodies, base_poses = self.state.bodies, self.state.poses
-        for p, options in enumerate(self.init.alternatives):
-            for pose, model in options:
-                bodies = base_bodies[:p] + (model,) + base_bodies[p + 1:]
-                poses = base_poses[:p] + (pose,) + base_poses[p + 1:]
-                states.append(initial_state(self.skeleton, bodies, poses, fps=self.recording.fps))
+        states = alternative_states(self.skeleton, self.state, self.init, self.recording.fps)
         runs = [self._scout(s, span, picks, scout) for s in states]
         scores = [frames_score(self.skeleton, s.bodies, run, cfg) for s, run in zip(states, runs)]
         scores = [sc if math.isfinite(sc) else math.inf for sc in scores]

@@ -229,3 +229,40 @@ def test_setup_reads_no_footage_and_errors_name_the_problem(short_walk, tmp_path
     with LiveFrames([videos[0], small]) as frames, \
             pytest.raises(InputError, match=r"cam02: 64x48 px frames, expected 160x120 px"):
         list(LiveTracker(frames, observer, TrackerConfig()))
+
+
+def test_live_rival_starts_are_tracked_side_by_side_and_the_better_one_goes_on(long_walk):
+    """A start turned round and set 30 cm aside is offered as the initialisation's choice,
+    the true start as its alternative (as the front/back mirror would be): once the window
+    is over, the live track goes on from the alternative."""
+    from types import SimpleNamespace
+    window = 12
+    # No re-initialisation either: the rigged start must not be rescued before the end.
+    config = replace(FROM_TRUTH, init=replace(FROM_TRUTH.init, hypothesis_frames=window),
+                     divergence=replace(FROM_TRUTH.divergence, enabled=False))
+
+    class Rigged(LiveTracker):
+        def _start(self, frame, obs):
+            state, frame, obs = super()._start(frame, obs)
+            good = state.poses[0]
+            bad = good.with_root(position=good.root_position + (0.3, 0.0, 0.0),
+                                 rotvec=(0.0, 0.0, math.pi))
+            self.init = SimpleNamespace(alternatives=(((good, state.bodies[0]),),))
+            return replace(state, poses=(bad,), fitted=False), frame, obs
+
+    setup = load_live_setup(long_walk)
+    observer = live_observer(setup.rig, setup.plates, config)
+    with LiveFrames(recording_videos(setup), names=setup.rig.names, fps=10.0) as frames:
+        tracker = Rigged(frames, observer, config, init_poses=first_true_pose(long_walk),
+                         source_fps=30.0)
+        results = [r.light() for r in tracker]
+    assert tracker.hypothesis == 1 and len(tracker.hypothesis_scores) == 2
+    assert tracker.hypothesis_scores[1] < tracker.hypothesis_scores[0]
+    switched = [i for i, r in enumerate(results) if "start: alternative 1 kept" in r.result.event]
+    assert len(switched) == 1
+    k = switched[0]
+    assert results[k].source_frames[0] >= window - 1  # not before the window is over
+    errors = mean_error_mm(long_walk, tracker, results)
+    # The rigged start is about 300 mm off (turned round, 30 cm aside); the true one
+    # tracks as the other walks do (about 150 mm on these 160x120 views).
+    assert errors[k:].mean() < MAX_MEAN_MM and errors[k:].mean() < 0.7 * errors[:k].mean()
