@@ -319,7 +319,7 @@ def prepare_case(case: SpeedCase, *, n_frames: int = RECORDING_FRAMES, config=No
     from tracker_core.recording import load_recording
     from tracker_core.synth.writer import load_ground_truth_poses
     from tracker_core.tracking import TrackerConfig
-    from tracker_core.tracking.tracker import RecordingTracker
+    from tracker_core.tracking.recording_tracker import RecordingTracker
 
     rec = load_recording(scene_recording(case.n_persons, case.width, case.height, n_frames))
     try:

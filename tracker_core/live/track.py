@@ -73,18 +73,14 @@ from tracker_core.tracking.locate import locate_people
 from tracker_core.tracking.observe import FrameObservation, Observer
 from tracker_core.tracking.outputs import OutputPaths, diagnostics_rows, write_outputs
 from tracker_core.tracking.proportions import SampledFrame, frames_score
-from tracker_core.tracking.tracker import (
-    FrameResult,
-    TrackState,
+from tracker_core.tracking.start import (
     alternative_states,
-    expected_masks,
-    initial_state,
     scouting_config,
     start_note,
     state_from_poses,
-    track_step,
     travel_headings,
 )
+from tracker_core.tracking.tracker import FrameResult, TrackState, expected_masks, initial_state, track_step
 
 __all__ = ["LIVE_COLUMNS", "LiveResult", "LiveSummary", "LiveTracker", "live_diagnostics",
            "tracked_rate", "write_live_outputs"]

@@ -11,7 +11,11 @@
   matching the model's girths to the silhouettes, and
   :mod:`~tracker_core.tracking.proportions` its segment lengths over several frames.
 - :mod:`~tracker_core.tracking.tracker`: :func:`track_step` (pure) and :class:`Tracker`
-  (stateful); :class:`RecordingTracker` runs a whole recording.
+  (stateful).
+- :mod:`~tracker_core.tracking.start`: how a track starts (given poses, travel headings, the
+  alternative starts compared), shared by the offline and live trackers.
+- :mod:`~tracker_core.tracking.recording_tracker`: :class:`RecordingTracker` runs a whole
+  recording.
 - :mod:`~tracker_core.tracking.outputs`: ``joints.trc``, ``poses.json``, ``diagnostics.csv``.
 - :mod:`~tracker_core.tracking.evaluate`: joint errors against ground truth, silhouette IoU.
 """
@@ -74,23 +78,21 @@ from tracker_core.tracking.observe import (
 )
 from tracker_core.tracking.recover import ARM_POSTURES, recover_limbs, unexplained_fraction
 from tracker_core.tracking.outputs import OutputPaths, marker_tracks, write_outputs
+from tracker_core.tracking.recording_tracker import RecordingTracker
+from tracker_core.tracking.start import file_body, state_from_poses, travel_headings
 from tracker_core.tracking.tracker import (
     FrameResult,
-    RecordingTracker,
     Tracker,
     TrackState,
     divergence_reason,
     anchor_masks,
     expected_masks,
     redetect,
-    file_body,
     initial_state,
     predict_pose,
     predict_poses,
     predicted_poses,
-    state_from_poses,
     track_step,
-    travel_headings,
 )
 
 __all__ = [

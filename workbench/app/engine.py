@@ -12,7 +12,7 @@ between frames and changes the configuration as they go. It keeps
 Every method blocks; the server calls them from its worker threads. Observing is serialised
 by a lock (an online background model must see frames one at a time); everything else is
 pure given its arguments. Automatic initialisation is the core's own
-:class:`~tracker_core.tracking.tracker.RecordingTracker` (the same as ``fieldtrack track``);
+:class:`~tracker_core.tracking.recording_tracker.RecordingTracker` (the same as ``fieldtrack track``);
 tracking on from poses the workbench already has is :func:`track_step` frame by frame.
 """
 
@@ -38,9 +38,9 @@ from tracker_core.fitting import (
 )
 from tracker_core.tracking.config import TrackerConfig
 from tracker_core.tracking.observe import FrameObservation, Observer
+from tracker_core.tracking.recording_tracker import RecordingTracker
 from tracker_core.tracking.tracker import (
     FrameResult,
-    RecordingTracker,
     TrackState,
     anchor_masks,
     expected_masks,
