@@ -346,7 +346,8 @@ def _rank(skeleton: Skeleton, cands: Sequence[Candidate], views, observations,
 def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int,
                config: TrackerConfig, *, bodies: Sequence[BodyModel] | None = None,
                hints: Sequence[np.ndarray] | None = None,
-               heading_hints: Sequence[float | None] | None = None) -> InitResult:
+               heading_hints: Sequence[float | None] | None = None,
+               with_alternatives: bool = True) -> InitResult:
     """Find every person's pose in one frame (module docstring).
 
     With models to estimate (no ``bodies``, no dimensions file, ``girth_rounds > 0``) the
@@ -369,6 +370,9 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
         Expected positions, one per person, to keep the persons' order.
     heading_hints : sequence of float or None, keyword-only, optional
         Direction of travel per person (radians about +z from +x), or None where unknown.
+    with_alternatives : bool, keyword-only
+        Find ``InitResult.alternatives`` (False: leave them empty and skip the mirror's fit;
+        a re-initialisation mid-track has no frames ahead to compare them on).
 
     Returns
     -------
@@ -409,13 +413,15 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
             best, fits, scores = _rank(skeleton, cands, views, observations, config)
             spent += sum(f.iterations for f in fits)
         mirror = None
-        if config.init.mirror_alternative and hint is None and config.init.max_alternatives:
+        if (with_alternatives and config.init.mirror_alternative and hint is None
+                and config.init.max_alternatives):
             short = replace(config.fit, max_iterations=config.init.candidate_iterations)
             flipped = front_back_mirror(skeleton, fits[best].poses[0])
             fit = fit_frame(skeleton, (cands[best].model,), observations, (flipped,), short)
             spent += fit.iterations
             mirror = (fit.poses[0], cands[best].model)
-        alternatives.append(_alternatives(fits, cands, scores, best, config, mirror=mirror))
+        alternatives.append(_alternatives(fits, cands, scores, best, config, mirror=mirror)
+                            if with_alternatives else ())
         chosen_poses.append(fits[best].poses[0])
         chosen_models.append(cands[best].model)
         postures.append(cands[best].posture)

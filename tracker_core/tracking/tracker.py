@@ -354,7 +354,7 @@ def track_step(state: TrackState, observation: FrameObservation, config: Tracker
         good = state.poses
         init = initialise(skeleton, observation, state.n_persons, config, bodies=state.bodies,
                           hints=[p.root_position for p in good],
-                          heading_hints=_heading_hints(state, config))
+                          heading_hints=_heading_hints(state, config), with_alternatives=False)
         seconds["init"] = time.perf_counter() - t1
         poses = init.poses
         residual, per_camera = _measure(state, observation, poses, config)
@@ -431,7 +431,8 @@ def redetect(state: TrackState, observation: FrameObservation, poses: Sequence[P
     views = observation.used_views
     try:
         init = initialise(state.skeleton, observation, state.n_persons, config,
-                          bodies=state.bodies, hints=[p.root_position for p in poses])
+                          bodies=state.bodies, hints=[p.root_position for p in poses],
+                          with_alternatives=False)
     except InputError:  # nobody to be found in this frame's silhouettes: keep the track
         return None
     md = config.fit.max_distance_px

@@ -181,6 +181,8 @@ def test_without_a_direction_of_travel_the_mirrored_start_is_the_first_alternati
     off = replace(TrackerConfig(), init=replace(TrackerConfig().init, mirror_alternative=False,
                                                alternative_margin=0.0))
     assert initialise(SK, obs, 1, off).alternatives == ((),)
+    # A re-initialisation mid-track asks for none (and pays for no mirror fit).
+    assert initialise(SK, obs, 1, TrackerConfig(), with_alternatives=False).alternatives == ((),)
 
 
 def test_nobody_in_view_is_a_clear_error(walk):
