@@ -29,10 +29,10 @@ from tracker_core.tracking.proportions import (
     frames_score,
 )
 from tracker_core.tracking.start import (
-    _travel_headings,
     alternative_states,
     hypotheses_apply,
     length_calibration_applies,
+    recording_travel_headings,
     scouting_config,
     start_note,
     state_from_poses,
@@ -115,8 +115,8 @@ class RecordingTracker:
         else:
             located = locate_people(first.used_views, self.n_persons,
                                     min_component_fraction=config.init.min_component_fraction)
-            headings = _travel_headings(self.skeleton, self.observer, recording, self.start,
-                                        self.stop, located, config)
+            headings = recording_travel_headings(self.skeleton, self.observer, recording,
+                                                 self.start, self.stop, located, config)
             hints = [p.centroid for p in located]
             self.init = initialise(self.skeleton, first, self.n_persons, config,
                                    hints=hints, heading_hints=headings)

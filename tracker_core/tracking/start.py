@@ -32,7 +32,8 @@ from tracker_core.tracking.observe import FrameObservation, Observer
 from tracker_core.tracking.tracker import TrackState, initial_state
 
 __all__ = ["alternative_states", "file_body", "hypotheses_apply", "length_calibration_applies",
-           "scouting_config", "start_note", "state_from_poses", "travel_headings"]
+           "recording_travel_headings", "scouting_config", "start_note", "state_from_poses",
+           "travel_headings"]
 
 
 def hypotheses_apply(config: TrackerConfig, observer: Observer, init, n_frames: int) -> bool:
@@ -124,8 +125,9 @@ def state_from_poses(skeleton: Skeleton, observation: FrameObservation, poses: S
     return initial_state(skeleton, bodies, poses, fps=fps)
 
 
-def _travel_headings(skeleton: Skeleton, observer: Observer, recording, start: int, stop: int,
-                     first: Sequence, config: TrackerConfig) -> list[float | None] | None:
+def recording_travel_headings(skeleton: Skeleton, observer: Observer, recording, start: int,
+                              stop: int, first: Sequence,
+                              config: TrackerConfig) -> list[float | None] | None:
     """Direction of travel of each located person over the first ``motion_frames`` frames."""
     ic = config.init
     later = min(start + ic.motion_frames, stop - 1)
