@@ -246,7 +246,11 @@ class BodyConfig:
         proportions. Only offline (:class:`~tracker_core.tracking.RecordingTracker`), not
         with ``dimensions_file`` nor with an adaptive background (it cannot see frames twice).
     length_span_frames : int
-        Frames from the start the sampled frames spread over.
+        Frames from the start the sampled frames spread over: two seconds, as many as the
+        start race tracks anyway (``init.hypothesis_frames``), so that the calibration takes
+        its frames from the kept start's run and sees more postures than in one second (4
+        cameras, ``fieldtrack bench accuracy --seeds 3 --cameras 4``: two people 41.5 ->
+        38.3 mm, the CMU walk 67.0 -> 63.4, uu-sitting's cam3 0.847 -> 0.841).
     length_min_cameras : int
         Fewest tracked cameras the lengths are calibrated with: with two views 90 degrees
         apart the silhouettes do not tell the lengths apart (the benchmark's walk on its
@@ -272,7 +276,7 @@ class BodyConfig:
     max_girth_factor: float = 1.9
     max_torso_girth_ratio: float = 1.25
     length_frames: int = 4
-    length_span_frames: int = 30
+    length_span_frames: int = 60
     length_min_cameras: int = 3
     length_steps: tuple[float, ...] = (0.1, 0.05)
     length_fit_iterations: int = 6
@@ -367,6 +371,13 @@ class InitConfig:
         a wrong one that fits its stride better (the sitting clip's second rendering: the
         best candidate facing the right way scored 27% worse), while the mirror of the
         chosen fit has nearly its outline; only the motion that follows tells them apart.
+    swap_alternative : bool
+        Beyond the paper: with a direction of travel, the chosen start's left-for-right swap
+        (its joint angles mirrored by :func:`~tracker_core.body.symmetry.sagittal_mirror_angles`,
+        the root kept, fitted as briefly again) is the first alternative. A walker seen from
+        the front or the back has nearly the same outline with the legs (and the swinging
+        arms) traded; the two-person clip's second walker started with them traded, its
+        ankles 420 mm off for 30 frames.
     hypothesis_frames : int
         :class:`~tracker_core.tracking.RecordingTracker` tracks the chosen start and each
         alternative over the first this many frames and keeps the one whose sampled frames
@@ -392,6 +403,7 @@ class InitConfig:
     alternative_min_turn_deg: float = 90.0
     max_alternatives: int = 2
     mirror_alternative: bool = True
+    swap_alternative: bool = True
     hypothesis_frames: int = 60
 
     def __post_init__(self) -> None:
@@ -405,8 +417,9 @@ class InitConfig:
             value = getattr(self, name)
             _check(s, isinstance(value, int) and not isinstance(value, bool) and value >= 0,
                    name, value, "an integer >= 0")
-        _check(s, isinstance(self.mirror_alternative, bool), "mirror_alternative",
-               self.mirror_alternative, "true or false")
+        for name in ("mirror_alternative", "swap_alternative"):
+            _check(s, isinstance(getattr(self, name), bool), name, getattr(self, name),
+                   "true or false")
         object.__setattr__(self, "postures", tuple(self.postures))
         _check(s, len(self.postures) >= 1 and all(p in _POSTURES for p in self.postures),
                "postures", self.postures, f"a non-empty list among {', '.join(_POSTURES)}")

@@ -22,8 +22,9 @@ Automatically (:func:`initialise`), per frame:
    :func:`initialise` for why twice).
    Beside the choice, **alternatives** to try over the next frames
    (``InitResult.alternatives``): with no direction of travel, the chosen fit's front/back
-   mirror (``InitConfig.mirror_alternative``), and any candidate facing far from it that
-   scores almost as well (``InitConfig.alternative_*``).
+   mirror (``InitConfig.mirror_alternative``); with one, the chosen fit with its left and
+   right limbs traded (``InitConfig.swap_alternative``); and any candidate facing far from
+   it that scores almost as well (``InitConfig.alternative_*``).
 4. **Refine** every person together: ``girth_rounds`` rounds of girth updates and fits of
    ``refine_iterations`` iterations.
 """
@@ -44,6 +45,7 @@ from tracker_core.body import (
     Skeleton,
     forward_kinematics,
     front_back_mirror,
+    sagittal_mirror_angles,
     load_dimensions,
     load_poses_json,
     rest_landmarks,
@@ -413,10 +415,14 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
             best, fits, scores = _rank(skeleton, cands, views, observations, config)
             spent += sum(f.iterations for f in fits)
         mirror = None
-        if (with_alternatives and config.init.mirror_alternative and hint is None
-                and config.init.max_alternatives):
-            short = replace(config.fit, max_iterations=config.init.candidate_iterations)
-            flipped = front_back_mirror(skeleton, fits[best].poses[0])
+        ic = config.init
+        if (with_alternatives and ic.max_alternatives
+                and (ic.mirror_alternative if hint is None else ic.swap_alternative)):
+            short = replace(config.fit, max_iterations=ic.candidate_iterations)
+            chosen = fits[best].poses[0]
+            flipped = (front_back_mirror(skeleton, chosen) if hint is None else
+                       Pose(chosen.root_position, chosen.root_rotvec,
+                            sagittal_mirror_angles(skeleton, chosen.angles)))
             fit = fit_frame(skeleton, (cands[best].model,), observations, (flipped,), short)
             spent += fit.iterations
             mirror = (fit.poses[0], cands[best].model)
@@ -454,8 +460,8 @@ def _alternatives(fits, cands, scores, best: int, config: TrackerConfig, *,
                   mirror: tuple[Pose, BodyModel] | None = None
                   ) -> tuple[tuple[Pose, BodyModel], ...]:
     """The starts kept besides ``best``: ``mirror`` (the chosen fit's front/back mirror,
-    ``InitConfig.mirror_alternative``) first when given, then the candidates of
-    ``InitConfig.alternative_*``, best first."""
+    ``InitConfig.mirror_alternative``, or its left-for-right swap, ``swap_alternative``)
+    first when given, then the candidates of ``InitConfig.alternative_*``, best first."""
     ic = config.init
     if ic.max_alternatives == 0 or not math.isfinite(scores[best]):
         return ()

@@ -177,22 +177,31 @@ class RecordingTracker:
         """Track the first frame's choice and every alternative start
         (``InitResult.alternatives``) over ``init.hypothesis_frames`` frames; keep the one
         whose sampled frames match the silhouettes best (:func:`frames_score`). Returns the
-        kept start's sampled frames.
+        kept start's sampled frames: those scored and those the length calibration samples
+        (:meth:`_length_picks`), so that it calibrates on the frames it would have tracked
+        itself, whichever start is kept.
 
         The starts are tracked without re-detection (:func:`scouting_config`).
         """
         cfg = self.config
         scout = scouting_config(cfg)
         span = min(self.stop, self.start + cfg.init.hypothesis_frames)
-        picks = self._picks(span, max(3, cfg.body.length_frames))
+        scored = self._picks(span, max(3, cfg.body.length_frames))
         states = alternative_states(self.skeleton, self.state, self.init, self.recording.fps)
-        runs = [self._scout(s, span, picks, scout) for s in states]
-        scores = [frames_score(self.skeleton, s.bodies, run, cfg) for s, run in zip(states, runs)]
+        runs = [self._scout(s, span, scored | self._length_picks(), scout) for s in states]
+        scores = [frames_score(self.skeleton, s.bodies,
+                               [f for f in run if f.observation.frame in scored], cfg)
+                  for s, run in zip(states, runs)]
         scores = [sc if math.isfinite(sc) else math.inf for sc in scores]
         best = int(np.argmin(scores))
         self.hypothesis_scores, self.hypothesis = tuple(float(x) for x in scores), best
         self.state = states[best]
         return runs[best]
+
+    def _length_picks(self) -> set[int]:
+        """The frames the length calibration samples (``body.length_*``)."""
+        bc = self.config.body
+        return self._picks(min(self.stop, self.start + bc.length_span_frames), bc.length_frames)
 
     def _calibrate_lengths(self, sampled: list[SampledFrame] | None = None) -> None:
         """Track the first ``body.length_span_frames`` frames with the starting models
@@ -203,11 +212,13 @@ class RecordingTracker:
         the initialisation)."""
         bc = self.config.body
         span = min(self.stop, self.start + bc.length_span_frames)
-        picks = self._picks(span, bc.length_frames)
+        picks = self._length_picks()
+        if sampled is not None:  # the start race's frames, when its span covered these
+            sampled = [f for f in sampled if f.observation.frame in picks]
+            if {f.observation.frame for f in sampled} != picks:
+                sampled = None
         if sampled is None:
             sampled = self._scout(self.state, span, picks)
-        else:
-            sampled = [f for f in sampled if f.observation.frame in picks] or sampled
         if not sampled or sampled[0].observation.frame != self.start \
                 or not sampled[0].observation.used_views:
             return

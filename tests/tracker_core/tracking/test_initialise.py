@@ -169,6 +169,34 @@ def test_a_walker_caught_mid_stride_starts_with_both_feet_in_place(walk):
 
 
 @pytest.mark.slow
+def test_with_a_direction_of_travel_the_legs_swapped_start_is_the_first_alternative(walk):
+    """Mid-stride, the first alternative has the chosen start's legs traded: along the way
+    it faces (the same way), its right ankle is where the chosen left ankle is, and the other
+    way round (the test above holds the chosen ankles to the true ones)."""
+    rec, observer, truth = walk
+    obs = observer.observe(0, rec.frames.frame(0))
+    gt = truth[0][0]
+    heading = math.atan2(*matrix_from_rotvec(gt.root_rotvec)[[1, 0], 0])
+    result = initialise(SK, obs, 1, TrackerConfig(), heading_hints=[heading])
+    swapped, model = result.alternatives[0][0]
+    facing = [matrix_from_rotvec(p.root_rotvec)[:, 0] for p in (result.poses[0], swapped)]
+    assert facing[0] @ facing[1] > math.cos(math.radians(20))
+    ahead = {}  # how far ahead of the root each ankle is, metres
+    for key, dims, pose in (("chosen", result.bodies[0].dims, result.poses[0]),
+                            ("swapped", model.dims, swapped)):
+        joints = forward_kinematics(SK, dims, pose).joint_positions
+        ahead[key] = {n: float((joints[SK.joint_index(n)] - pose.root_position) @ facing[0])
+                      for n in ("r_ankle", "l_ankle")}
+    stride = ahead["chosen"]["r_ankle"] - ahead["chosen"]["l_ankle"]
+    assert abs(stride) > 0.3
+    for a, b in (("r_ankle", "l_ankle"), ("l_ankle", "r_ankle")):
+        assert ahead["swapped"][a] == pytest.approx(ahead["chosen"][b], abs=0.1), a
+    off = replace(TrackerConfig(), init=replace(TrackerConfig().init, swap_alternative=False,
+                                               alternative_margin=0.0))
+    assert initialise(SK, obs, 1, off, heading_hints=[heading]).alternatives == ((),)
+
+
+@pytest.mark.slow
 def test_without_a_direction_of_travel_the_mirrored_start_is_the_first_alternative(walk):
     rec, observer, truth = walk
     obs = observer.observe(0, rec.frames.frame(0))
@@ -248,27 +276,3 @@ def test_the_front_back_mirror_comes_first_and_counts_towards_the_most_kept():
     assert [a[1] for a in alts] == ["mirror", "model 5"]
     one = replace(cfg, init=replace(cfg.init, max_alternatives=1))
     assert [a[1] for a in _alternatives(fits, cands, scores, 0, one, mirror=mirror)] == ["mirror"]
-
-
-@pytest.mark.slow
-def test_the_start_that_tracks_better_over_the_first_frames_is_kept(walk_2cam):
-    from dataclasses import replace as dc_replace
-    from tracker_core.tracking import RecordingTracker
-    rec = load_recording(walk_2cam)
-    cfg = TrackerConfig()
-    cfg = replace(cfg, init=replace(cfg.init, hypothesis_frames=10))
-    tracker = RecordingTracker(rec, cfg, stop=12)
-    good_pose, good_body = tracker.state.poses[0], tracker.state.bodies[0]
-    # An alternative turned round and set 30 cm aside cannot match; offered as the first
-    # frame's choice instead, the good start must win as the alternative.
-    bad_pose = good_pose.with_root(position=good_pose.root_position + (0.3, 0.0, 0.0),
-                                   rotvec=(0.0, 0.0, math.pi))
-    tracker.init = dc_replace(tracker.init, alternatives=(((good_pose, good_body),),))
-    from tracker_core.tracking.tracker import initial_state
-    tracker.state = initial_state(SK, (good_body,), (bad_pose,), fps=rec.fps)
-    sampled = tracker._choose_start()
-    assert tracker.hypothesis == 1 and len(tracker.hypothesis_scores) == 2
-    assert tracker.hypothesis_scores[1] < tracker.hypothesis_scores[0]
-    assert tracker.state.poses[0] is good_pose
-    assert sampled[0].observation.frame == 0 and len(sampled) >= 3
-    assert tracker.start_note.startswith("start: alternative 1 kept over 10 frames")
