@@ -282,9 +282,12 @@ class InitResult:
     iterations : int
         Fit iterations spent in all (every candidate, every calibration round).
     alternatives : tuple of tuple of (Pose, BodyModel)
-        Per person, other starts that matched almost as well (``InitConfig.alternative_*``:
-        facing far from the chosen one, scoring within ``alternative_margin`` of it), best
-        first, each its short fit and its model; empty when none.
+        Per person, other starts to race the chosen one against: first the chosen fit's
+        front/back mirror or, with a direction of travel, its left-for-right swap
+        (``InitConfig.mirror_alternative``, ``swap_alternative``), then those that matched
+        almost as well (``InitConfig.alternative_*``: facing far from the chosen one,
+        scoring within ``alternative_margin`` of it), best first; each its short fit and its
+        model; empty when none.
     """
 
     poses: tuple[Pose, ...]
