@@ -417,7 +417,7 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
             cands = [Candidate(c.posture, c.yaw, recal[c.posture], c.pose) for c in cands]
             best, fits, scores = _rank(skeleton, cands, views, observations, config)
             spent += sum(f.iterations for f in fits)
-        mirror = None
+        first = None  # the chosen fit's front/back mirror or its left-for-right swap
         ic = config.init
         if (with_alternatives and ic.max_alternatives
                 and (ic.mirror_alternative if hint is None else ic.swap_alternative)):
@@ -428,8 +428,8 @@ def initialise(skeleton: Skeleton, observation: FrameObservation, n_persons: int
                             sagittal_mirror_angles(skeleton, chosen.angles)))
             fit = fit_frame(skeleton, (cands[best].model,), observations, (flipped,), short)
             spent += fit.iterations
-            mirror = (fit.poses[0], cands[best].model)
-        alternatives.append(_alternatives(fits, cands, scores, best, config, mirror=mirror)
+            first = (fit.poses[0], cands[best].model)
+        alternatives.append(_alternatives(fits, cands, scores, best, config, first=first)
                             if with_alternatives else ())
         chosen_poses.append(fits[best].poses[0])
         chosen_models.append(cands[best].model)
@@ -460,9 +460,9 @@ def _facing(pose: Pose) -> float:
 
 
 def _alternatives(fits, cands, scores, best: int, config: TrackerConfig, *,
-                  mirror: tuple[Pose, BodyModel] | None = None
+                  first: tuple[Pose, BodyModel] | None = None
                   ) -> tuple[tuple[Pose, BodyModel], ...]:
-    """The starts kept besides ``best``: ``mirror`` (the chosen fit's front/back mirror,
+    """The starts kept besides ``best``: ``first`` (the chosen fit's front/back mirror,
     ``InitConfig.mirror_alternative``, or its left-for-right swap, ``swap_alternative``)
     first when given, then the candidates of ``InitConfig.alternative_*``, best first."""
     ic = config.init
@@ -471,9 +471,9 @@ def _alternatives(fits, cands, scores, best: int, config: TrackerConfig, *,
     chosen = _facing(fits[best].poses[0])
     out: list[tuple[Pose, BodyModel]] = []
     facings = [chosen]
-    if mirror is not None:
-        out.append(mirror)
-        facings.append(_facing(mirror[0]))
+    if first is not None:
+        out.append(first)
+        facings.append(_facing(first[0]))
         if len(out) == ic.max_alternatives:
             return tuple(out)
     for i in sorted(range(len(scores)), key=lambda k: scores[k]):

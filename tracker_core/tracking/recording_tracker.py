@@ -188,7 +188,8 @@ class RecordingTracker:
         span = min(self.stop, self.start + cfg.init.hypothesis_frames)
         scored = self._picks(span, max(3, cfg.body.length_frames))
         states = alternative_states(self.skeleton, self.state, self.init, self.recording.fps)
-        runs = [self._scout(s, span, scored | self._length_picks(), scout) for s in states]
+        picks = scored | self._length_picks()
+        runs = [self._scout(s, span, picks, scout) for s in states]
         scores = [frames_score(self.skeleton, s.bodies,
                                [f for f in run if f.observation.frame in scored], cfg)
                   for s, run in zip(states, runs)]

@@ -272,7 +272,7 @@ def test_the_front_back_mirror_comes_first_and_counts_towards_the_most_kept():
     mirror = (_facing_pose(178.0), "mirror")
     # The mirror first whatever it scores; then -90 (2.02), 90 degrees from both 0 and 178;
     # 180 and 175 face too close to the mirror.
-    alts = _alternatives(fits, cands, scores, 0, cfg, mirror=mirror)
+    alts = _alternatives(fits, cands, scores, 0, cfg, first=mirror)
     assert [a[1] for a in alts] == ["mirror", "model 5"]
     one = replace(cfg, init=replace(cfg.init, max_alternatives=1))
-    assert [a[1] for a in _alternatives(fits, cands, scores, 0, one, mirror=mirror)] == ["mirror"]
+    assert [a[1] for a in _alternatives(fits, cands, scores, 0, one, first=mirror)] == ["mirror"]
