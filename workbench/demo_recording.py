@@ -49,11 +49,12 @@ def demo_recording_path(config: SynthConfig = DEMO_CONFIG) -> Path:
     return cache_root() / f"{config.name or 'recording'}-{config_key(config)}"
 
 
-TRACK_VERSION = 5
+TRACK_VERSION = 6
 """Bumped when the tracker's code changes what the demo track would be (2: the backward term,
 segment lengths and the front-or-back choice of December 2026; 3: the compiled link moments,
 which sum in another order; 4: the front/back mirror; 5: the left-for-right swap and the
-length calibration's own frames over two seconds)."""
+length calibration's own frames over two seconds; 6: the first frame's dropped clutter is
+unsure)."""
 
 
 def demo_track_path(recording: Path) -> Path:

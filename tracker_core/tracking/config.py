@@ -126,6 +126,12 @@ class ClutterConfig:
         before any model exists. Below it (a person who sits still), only static
         components without a single moving pixel are dropped until the model is known,
         unitless.
+    first_frame_unsure : bool
+        Before any model exists, the static pixels dropped for showing the clutter's look
+        away from the moving part (beyond ``model_margin_px``) are unsure too (no force from
+        there, as once the anchor is known): a person's planted feet look as static as the
+        chair, and a fit that took the cut as their outline pulled the legs up and into the
+        chair (see :mod:`tracker_core.tracking.observe`).
     """
 
     enabled: bool = True
@@ -138,6 +144,7 @@ class ClutterConfig:
     model_margin_px: int = 6
     unsure_margin_px: int = 2
     moving_fraction: float = 0.4
+    first_frame_unsure: bool = True
 
     def __post_init__(self) -> None:
         s = "ClutterConfig"

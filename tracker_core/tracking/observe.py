@@ -39,7 +39,11 @@ clutter is not simply cut out:
   (:func:`person_region`, judged from the pixels that never change) is foreground only
   when it differs from the empty plate *and* from the clutter's usual look; near it the
   plate alone decides. A still person's silhouette is kept whole, clutter and all, except
-  for static components that hardly anything moving touches.
+  for static components that hardly anything moving touches. What is dropped there for
+  showing the clutter's look is unsure (below; ``ClutterConfig.first_frame_unsure``): a
+  moving person's planted feet are dropped with the chair, and a fit that took the cut as
+  their outline pulled the legs up into the seat (``fieldtrack bench accuracy --seeds 3``,
+  sitting down and standing up, 4 cameras: 65, 61 and 60 mm before, 37, 39 and 50 mm with).
 - Once the tracker knows where the person's static pixels are (``keep_masks``: the track's
   anchor, the static pixels that showed their usual look inside the first tracked frame's
   model, :class:`~tracker_core.tracking.tracker.TrackState`), a static pixel showing its
@@ -576,6 +580,10 @@ class Observer:
                                          moving_fraction=cfg.clutter.moving_fraction)
                     zone = clutter_zone(clutter.mask, keep, cfg.clutter.model_margin_px)
                     combined = np.where(zone, against_plate & against_clutter, against_plate)
+                    if cfg.clutter.first_frame_unsure:
+                        unsure = unsure_region(looks_static & zone, cfg.clutter.unsure_margin_px)
+                        if not unsure.any():
+                            unsure = None
                 else:
                     # Static pixels that show the clutter's look are the person's only where
                     # known to be; elsewhere they are background, and unsure.

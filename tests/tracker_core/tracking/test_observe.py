@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -153,6 +155,25 @@ def test_observer_turns_clutter_into_background_but_keeps_a_person_in_front_of_i
     # cam02 has no clutter model: its silhouette is the plain plate subtraction.
     view2 = observer.observe(2, [frame(10), frame(10)]).views[1]
     assert view2.silhouette[40, 65] and view2.raw_silhouette is view2.silhouette
+
+
+def test_before_any_model_the_dropped_clutter_is_unsure_and_the_clutter_by_the_person_is_not():
+    config = TrackerConfig()
+    observer = clutter_observer(config, seed=2)
+    # The person stands by the chair's left edge (columns 50-59, the chair 60-69): the chair's
+    # columns within model_margin_px of the moving bar are kept, the rest is dropped.
+    view = observer.observe(0, [frame(50), frame(50)]).views[0]
+    margin, grow = config.clutter.model_margin_px, config.clutter.unsure_margin_px
+    assert view.silhouette[45, 60 + margin - 2] and not view.silhouette[45, 60 + margin + 2]
+    # What was dropped cannot be told from the person's planted feet: no force comes from
+    # there (nor from its grown rim), and none is taken from the kept part.
+    assert view.unsure[45, 60 + margin + 2] and view.unsure[45, 69 + grow]
+    assert not view.unsure[45, 60 + margin - grow - 2] and not view.unsure[:, :55].any()
+    assert not view.field.Tx[view.unsure].any() and not view.field.Ty[view.unsure].any()
+    assert view.field.Tx[~view.unsure].any()
+    # Switched off, the first frame has no unsure region.
+    off = replace(config, clutter=replace(config.clutter, first_frame_unsure=False))
+    assert clutter_observer(off, seed=2).observe(0, [frame(50), frame(50)]).views[0].unsure is None
 
 
 def test_known_static_pixels_stay_and_the_rest_of_the_clutter_is_unsure():
