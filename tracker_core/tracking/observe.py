@@ -582,15 +582,13 @@ class Observer:
                     combined = np.where(zone, against_plate & against_clutter, against_plate)
                     if cfg.clutter.first_frame_unsure:
                         unsure = unsure_region(looks_static & zone, cfg.clutter.unsure_margin_px)
-                        if not unsure.any():
-                            unsure = None
                 else:
                     # Static pixels that show the clutter's look are the person's only where
                     # known to be; elsewhere they are background, and unsure.
                     combined = against_plate & (~clutter.mask | against_clutter | known)
                     unsure = unsure_region(looks_static & ~known, cfg.clutter.unsure_margin_px)
-                    if not unsure.any():
-                        unsure = None
+                if unsure is not None and not unsure.any():
+                    unsure = None
                 silhouette = clean_mask(combined, cfg.segmentation)
             t1 = time.perf_counter()
             secs["segmentation"] += t1 - t0
