@@ -232,31 +232,41 @@ def test_setup_reads_no_footage_and_errors_name_the_problem(short_walk, tmp_path
 
 
 def test_live_rival_starts_are_tracked_side_by_side_and_the_better_one_goes_on(long_walk):
-    """A start turned round and set 30 cm aside is offered as the initialisation's choice,
+    """A start turned round and set 30 cm behind is offered as the initialisation's choice,
     the true start as its alternative (as the front/back mirror would be): once the window
     is over, the live track goes on from the alternative."""
     from types import SimpleNamespace
-    window = 12
+    window = 18
     # No re-initialisation either: the rigged start must not be rescued before the end.
     config = replace(FROM_TRUTH, init=replace(FROM_TRUTH.init, hypothesis_frames=window),
                      divergence=replace(FROM_TRUTH.divergence, enabled=False))
+
+    # Behind the walker: a start set ahead along the walk is where the walker soon is, and
+    # when the start-up takes long (the frames meanwhile dropped) it matched the views after
+    # that gap better than the true start did (set 30 cm ahead, with the start-up 1.5 s
+    # slower: 1.33 against 1.56 px). The slow source (5 fps) and the 18-frame window leave
+    # several tracked frames in the window even so.
+    path = [p[0].root_position for p in load_ground_truth_poses(
+        long_walk / "ground_truth" / "poses.json", SK)]
+    travel = np.array([path[-1][0] - path[0][0], path[-1][1] - path[0][1], 0.0])
+    behind = -0.3 * travel / np.linalg.norm(travel)
 
     class Rigged(LiveTracker):
         def _start(self, frame, obs):
             state, frame, obs = super()._start(frame, obs)
             good = state.poses[0]
-            bad = good.with_root(position=good.root_position + (0.3, 0.0, 0.0),
+            bad = good.with_root(position=good.root_position + behind,
                                  rotvec=(0.0, 0.0, math.pi))
             self.init = SimpleNamespace(alternatives=(((good, state.bodies[0]),),))
             return replace(state, poses=(bad,), fitted=False), frame, obs
 
     setup = load_live_setup(long_walk)
     observer = live_observer(setup.rig, setup.plates, config)
-    with LiveFrames(recording_videos(setup), names=setup.rig.names, fps=10.0) as frames:
+    with LiveFrames(recording_videos(setup), names=setup.rig.names, fps=5.0) as frames:
         tracker = Rigged(frames, observer, config, init_poses=first_true_pose(long_walk),
                          source_fps=30.0)
         results = [r.light() for r in tracker]
-    assert tracker.hypothesis == 1 and len(tracker.hypothesis_scores) == 2
+    assert tracker.hypothesis == 1 and len(tracker.hypothesis_scores) == 2, tracker.hypothesis_scores
     assert tracker.hypothesis_scores[1] < tracker.hypothesis_scores[0]
     switched = [i for i, r in enumerate(results) if "start: alternative 1 kept" in r.result.event]
     assert len(switched) == 1
