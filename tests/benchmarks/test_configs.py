@@ -21,3 +21,9 @@ def test_paper_update_config_changes_only_the_update():
     config = load_tracker_config(CONFIGS / "paper-update.toml")
     assert config.fit.update == "paper" and TrackerConfig().fit.update == "levenberg_marquardt"
     assert config.segmentation == TrackerConfig().segmentation
+
+
+def test_skin_hsv_config_changes_only_the_skin_model():
+    config = load_tracker_config(CONFIGS / "skin-hsv.toml")
+    assert config.skin.model == "hsv" and TrackerConfig().skin.model == "ycrcb"
+    assert config.fit == TrackerConfig().fit and config.observe == TrackerConfig().observe

@@ -124,3 +124,14 @@ def test_masked_detection_equals_detection_then_mask():
                 kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (config.open_px,) * 2)
                 expected = cv2.morphologyEx(expected.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
             np.testing.assert_array_equal(skin, expected)
+
+
+def test_a_shaded_red_shirt_is_skin_to_the_ycrcb_box_not_to_hsv():
+    """The benchmark's first actor wears a red shirt (albedo 0.78, 0.16, 0.14); half lit it is
+    (100, 20, 18): Y = 43.7, Cr = 128 + 0.713 (100 - 43.7) = 168.1 and Cb = 128 + 0.564
+    (18 - 43.7) = 113.5, inside the YCrCb box; its HSV saturation (100 - 18) / 100 = 0.82 is
+    above 0.68. So the default model joins shirt, face and hands into one blob (too large to
+    keep; python -m benchmarks.skin_detection counts them)."""
+    shirt = patch((100, 20, 18))
+    assert detect_skin(shirt, SkinConfig(model="ycrcb", open_px=0)).all()
+    assert not detect_skin(shirt, SkinConfig(model="hsv", open_px=0)).any()

@@ -32,7 +32,9 @@ def tracked(path, config: TrackerConfig, **kwargs):
     "follow the walker's turn (7 to 42 degrees over the second; the track stays near -10, "
     "shoulders 80-110 mm off), and the arms follow it; fitted afresh from the true pose "
     "every frame it stays at 18-28 mm with about the same residual, so the silhouettes "
-    "hardly tell. Strict: it fails once the fit meets the target, and the mark must go"))
+    "hardly tell (at 640x480 the same walk is 44 mm; a pull of the face to its skin blob, "
+    "to see the yaw, did not mend it: README). Strict: it fails once the fit meets the "
+    "target, and the mark must go"))
 def test_one_second_two_camera_walk_under_40_mm(walk_2cam):
     _, results, tracks, truth = tracked(walk_2cam, TrackerConfig())
     report = accuracy_report(tracks, truth)
