@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from tracker_core.body import DEFAULT_SKELETON as SK
 from tracker_core.synth import SynthConfig
+from tracker_core.synth.raster import link_of_label
 from tracker_core.synth.writer import SynthScene
 from tracker_core.tracking import TrackerConfig
 
@@ -30,8 +32,12 @@ def test_counts_add_up_on_a_rendered_walk():
                                                n_frames=3, fps=30.0, seed=11, name="skin"))
     out = bench.evaluate(scene, TrackerConfig(), every=1)
     assert set(out) == set(bench.MODELS)
-    hands = {c["hands"] for c in out.values()}
-    assert len(hands) == 1 and hands.pop() > 0          # the same views for every model
+    # Visible hands counted here from the label images, link by link.
+    r, l = SK.link_index("r_hand"), SK.link_index("l_hand")
+    expected = sum(int((link_of_label(v.labels) == h).sum() >= bench.HAND_MIN_PX)
+                   for f in range(scene.n_frames) for v in scene.render(f) for h in (r, l))
+    assert expected > 0
+    assert {c["hands"] for c in out.values()} == {expected}
     for c in out.values():
         assert c["on_hand"] + c["on_head"] + c["elsewhere"] == c["blobs"]
         assert 0 <= c["found"] <= min(c["hands"], c["on_hand"] * 2)
